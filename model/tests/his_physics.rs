@@ -233,10 +233,10 @@ fn every_cycle_dissipates_energy() {
     for motion in Motion::ALL {
         for amplitude in [0.0005, 0.002, 0.005] {
             let samples = run(&HisParams::default(), motion, amplitude, &freqs, 3);
-            for i in 0..freqs.len() {
+            for (i, freq) in freqs.iter().enumerate() {
                 let cycle = last_steady_cycle(&samples, i);
                 let e = left(&cycle).energy_per_cycle_j + right(&cycle).energy_per_cycle_j;
-                assert!(e > 0.0, "{motion} {amplitude} m at {} Hz: {e} J", freqs[i]);
+                assert!(e > 0.0, "{motion} {amplitude} m at {freq} Hz: {e} J");
             }
         }
     }
@@ -264,12 +264,12 @@ fn roll_is_elastic_and_heave_dissipative_as_the_linearised_formulas_say() {
     let freqs = [0.5, 1.0, 2.0];
     let roll = run(&p, Motion::Roll, 0.002, &freqs, 3);
     let heave = run(&p, Motion::Heave, 0.002, &freqs, 3);
-    for i in 0..freqs.len() {
-        let w = TAU * freqs[i];
+    for (i, freq) in freqs.iter().enumerate() {
+        let w = TAU * freq;
         let r = left(&last_steady_cycle(&roll, i));
         let h = left(&last_steady_cycle(&heave, i));
-        assert!(r.loss_angle_deg < 30.0, "roll at {} Hz: {r:?}", freqs[i]);
-        assert!(h.loss_angle_deg > 75.0, "heave at {} Hz: {h:?}", freqs[i]);
+        assert!(r.loss_angle_deg < 30.0, "roll at {freq} Hz: {r:?}");
+        assert!(h.loss_angle_deg > 75.0, "heave at {freq} Hz: {h:?}");
         // Oil compliance (~1.5 % of the gas's) and the orifice soften roll slightly.
         assert!(
             (r.k_storage_n_per_m / k_roll - 1.0).abs() < 0.05,

@@ -11,6 +11,9 @@
 //! y_new = y + sum_i b_i k_i
 //! ```
 
+// Index loops mirror the tableau's a_ij / C_ij notation and the LU algorithm.
+#![allow(clippy::needless_range_loop)]
+
 /// A dense N x N matrix, row-major.
 pub type Matrix<const N: usize> = [[f64; N]; N];
 

@@ -1,0 +1,139 @@
+//! Command-line interface: argument definitions, dispatch and exit codes.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use crate::model_sweep;
+
+/// Exit code for a run that completed.
+pub const EXIT_OK: u8 = 0;
+/// Exit code for a failure while running (I/O, an internal error).
+pub const EXIT_FAILED: u8 = 1;
+/// Exit code for bad input (arguments, configuration files): nothing was run.
+pub const EXIT_USAGE: u8 = 2;
+
+/// hisrig: hardware-in-the-loop rig controller for hydraulic interconnected
+/// suspension (HIS) prototypes.
+#[derive(Debug, Parser)]
+#[command(name = "hisrig", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Work with the numerical HIS model (no rig, no hardware).
+    #[command(subcommand)]
+    Model(ModelCommand),
+}
+
+#[derive(Debug, Subcommand)]
+enum ModelCommand {
+    /// Characterise an HIS unit virtually: roll and heave stepped-sine sweeps on the
+    /// numerical model, written as CSV histories, a summary and PNG plots.
+    Sweep(SweepArgs),
+}
+
+/// Which motions a sweep runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MotionChoice {
+    /// Roll only (z_R = -z_L).
+    Roll,
+    /// Heave only (z_R = z_L).
+    Heave,
+    /// Roll, then heave.
+    Both,
+}
+
+/// Arguments of `hisrig model sweep`.
+#[derive(Debug, Clone, Args)]
+// Negative values must reach validation (and its clear message), not clap's
+// "unexpected argument".
+#[command(allow_negative_numbers = true)]
+pub struct SweepArgs {
+    /// Motion: roll (z_R = -z_L), heave (z_R = z_L) or both (roll, then heave).
+    #[arg(long, value_enum, default_value_t = MotionChoice::Both)]
+    pub motion: MotionChoice,
+    /// Stroke amplitude of each side (mm, peak).
+    #[arg(long, default_value_t = 2.0, value_name = "MM")]
+    pub amplitude_mm: f64,
+    /// Frequencies of the stepped sine, comma-separated (Hz), run in the order given.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0.5,1,2,4,8",
+        value_name = "LIST"
+    )]
+    pub freqs: Vec<f64>,
+    /// Full-amplitude cycles per frequency; the last one is analysed.
+    #[arg(long, default_value_t = 5, value_name = "N")]
+    pub cycles: u32,
+    /// Cycles of the smooth fade-in and fade-out around each frequency's full cycles.
+    #[arg(long, default_value_t = 1.0, value_name = "N")]
+    pub fade_cycles: f64,
+    /// HIS parameters: a TOML file with a [his] table (missing keys take the defaults).
+    #[arg(long, value_name = "FILE.toml")]
+    pub params: Option<PathBuf>,
+    /// Step rate of the model (Hz), as the real-time loop would run it.
+    #[arg(long, default_value_t = 1000.0, value_name = "HZ")]
+    pub rate_hz: f64,
+    /// Run folder to create (must not exist or be empty) [default: runs/model-sweep-<time>].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+/// A failure with the exit code it maps to.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// Bad input: nothing was run (exit code 2).
+    #[error("{0}")]
+    Usage(String),
+    /// The run failed (exit code 1).
+    #[error(transparent)]
+    Failed(#[from] anyhow::Error),
+}
+
+impl CliError {
+    /// The process exit code for this failure.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Usage(_) => EXIT_USAGE,
+            CliError::Failed(_) => EXIT_FAILED,
+        }
+    }
+}
+
+/// Parses the process arguments, runs the command and returns its exit code.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    init_logging();
+    match run(cli) {
+        Ok(()) => ExitCode::from(EXIT_OK),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    // A second initialisation (tests calling `run` in-process) is harmless.
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_target(false)
+        .without_time()
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Model(ModelCommand::Sweep(args)) => model_sweep::command(&args),
+    }
+}
