@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-use crate::model_sweep;
+use crate::{can_cmd, model_sweep};
 
 /// Exit code for a run that completed.
 pub const EXIT_OK: u8 = 0;
@@ -28,6 +28,25 @@ enum Command {
     /// Work with the numerical HIS model (no rig, no hardware).
     #[command(subcommand)]
     Model(ModelCommand),
+    /// Facts about the rig's CAN message set.
+    #[command(subcommand)]
+    Can(CanCommand),
+}
+
+#[derive(Debug, Subcommand)]
+enum CanCommand {
+    /// Worst-case bus load of the message set, computed from its definitions;
+    /// exits 1 if it exceeds 50 % of the bus.
+    Busload {
+        /// Control loop rate (Hz): every-cycle messages are sent at this rate.
+        #[arg(long, default_value_t = 1000.0, value_name = "HZ")]
+        rate_hz: f64,
+        /// Bus bit rate (bit/s).
+        #[arg(long, default_value_t = 1_000_000.0, value_name = "BPS")]
+        bitrate: f64,
+    },
+    /// Print the message set as a DBC file (what drivers/hisrig.dbc holds).
+    Dbc,
 }
 
 #[derive(Debug, Subcommand)]
@@ -135,5 +154,9 @@ fn init_logging() {
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Model(ModelCommand::Sweep(args)) => model_sweep::command(&args),
+        Command::Can(CanCommand::Busload { rate_hz, bitrate }) => {
+            can_cmd::busload_command(rate_hz, bitrate)
+        }
+        Command::Can(CanCommand::Dbc) => can_cmd::dbc_command(),
     }
 }

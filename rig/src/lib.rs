@@ -1,5 +1,6 @@
 //! hisrig rig library: commands, outputs and reports of the `hisrig` binary.
 
+pub mod can_cmd;
 pub mod cli;
 pub mod model_sweep;
 pub mod plot;
