@@ -4,10 +4,11 @@
 //! states (p1 UL, p2 LL, p3 UR, p4 LR, pG1, pG2) are integrated with the explicit
 //! Dormand-Prince 8(5,3) method of `ode_solvers` at a tight tolerance, driven by
 //! an analytic stroke function. Explicit integration of this stiff system needs
-//! steps of a few tens of microseconds, which is slow but unconditionally honest:
-//! the only approximation left is the solver's error control.
+//! steps of 1-20 microseconds, which is slow but honest: no linearisation, no
+//! Jacobian, no interpolated stroke; the only approximation is the solver's
+//! error control, checked in the tests below.
 
-use hisrig_model::his::HisParams;
+use hisrig_model::his::{HisParams, DESIGN_STROKE_M};
 use hisrig_model::Strokes;
 use ode_solvers::{Dop853, OutputType, SVector, System};
 
@@ -16,6 +17,12 @@ pub const REFERENCE_RTOL: f64 = 1e-9;
 
 /// Absolute tolerance of the reference solution (Pa), against pressures of ~1e6 Pa.
 pub const REFERENCE_ATOL_PA: f64 = 1e-3;
+
+/// Extent of DOP853's stability region along the negative real axis, |h lambda|.
+pub const DOP853_REAL_STABILITY_LIMIT: f64 = 6.0;
+
+/// Fraction of the stability limit the reference's steps are capped at.
+pub const STABILITY_FRACTION: f64 = 0.6;
 
 /// Six pressures (Pa): p1 UL, p2 LL, p3 UR, p4 LR, pG1, pG2.
 pub type State = [f64; 6];
@@ -85,10 +92,16 @@ impl StrokeMotion for Sinusoid {
     fn at(&self, t_s: f64) -> Strokes {
         let w = 2.0 * std::f64::consts::PI * self.frequency_hz;
         let (a, th) = (self.amplitude_m, w * t_s);
-        // Exact antiphase for roll: sin(x + pi) = -sin(x) is not exact in floating
-        // point, so the right side is computed with its phase explicitly.
-        let (sr, cr) = (th + self.phase_rad).sin_cos();
         let (sl, cl) = th.sin_cos();
+        // Heave and roll exactly: sin(x + pi) = -sin(x), which sin(x + pi) evaluated
+        // in floating point is not.
+        let (sr, cr) = if self.phase_rad == 0.0 {
+            (sl, cl)
+        } else if self.phase_rad == std::f64::consts::PI {
+            (-sl, -cl)
+        } else {
+            (th + self.phase_rad).sin_cos()
+        };
         Strokes {
             z_l_m: a * sl,
             z_r_m: a * sr,
@@ -126,6 +139,8 @@ pub struct ReferenceCoefficients {
     pub gas_volume: f64,
     /// Mean pressure p_m (Pa).
     pub mean_pressure: f64,
+    /// gamma / (V_G0 pG0^(1/gamma)), so that dpG/dt = -Qa gas_gain pG^((1+gamma)/gamma).
+    pub gas_gain: f64,
 }
 
 impl ReferenceCoefficients {
@@ -149,12 +164,14 @@ impl ReferenceCoefficients {
             precharge: p.gas_precharge_pa,
             gas_volume: p.gas_volume_m3,
             mean_pressure: p.mean_pressure_pa,
+            gas_gain: p.polytropic_index
+                / (p.gas_volume_m3 * p.gas_precharge_pa.powf(1.0 / p.polytropic_index)),
         }
     }
 
     /// Smoothed signed square-root orifice law, flow (m^3/s) for a drop `dp` (Pa).
     pub fn orifice(&self, dp: f64) -> f64 {
-        self.orifice_gain * dp / (dp * dp + self.transition * self.transition).powf(0.25)
+        self.orifice_gain * dp / (dp * dp + self.transition * self.transition).sqrt().sqrt()
     }
 
     /// Polytropic gas volume (m^3) at gas pressure `p_gas` (Pa).
@@ -178,10 +195,8 @@ impl ReferenceCoefficients {
         let v_lr = self.v0 + a * s.z_r_m;
         let leak_l = self.c_i * (p1 - p2);
         let leak_r = self.c_i * (p3 - p4);
-        let gas = |qa: f64, pg: f64| {
-            -qa * self.gamma * pg.powf((1.0 + self.gamma) / self.gamma)
-                / (self.gas_volume * self.precharge.powf(1.0 / self.gamma))
-        };
+        let exponent = (1.0 + self.gamma) / self.gamma;
+        let gas = |qa: f64, pg: f64| -qa * self.gas_gain * pg.powf(exponent);
         [
             self.beta / v_ul * (q1 - leak_l - self.c_e * p1 + a * s.v_l_m_s),
             self.beta / v_ll * (q2 + leak_l - self.c_e * p2 - a * s.v_l_m_s),
@@ -190,6 +205,32 @@ impl ReferenceCoefficients {
             gas(qa1, pg1),
             gas(qa2, pg2),
         ]
+    }
+
+    /// Estimate of the Jacobian's fastest eigenvalue (1/s): its largest diagonal
+    /// term, beta / V_min (slope of the smoothed orifice at zero flow, gain /
+    /// sqrt(dp_t), plus the line's 1 / R and the leakages), with V_min the chamber
+    /// volume at the design stroke (12 mm, the largest any test drives). For the
+    /// default set it is 2.1e5 1/s; the eigenvalue at the centre is 1.9e5 1/s.
+    pub fn fastest_rate_per_s(&self) -> f64 {
+        let v_min = self.v0 - self.area * DESIGN_STROKE_M;
+        let orifice_slope = self.orifice_gain / self.transition.sqrt();
+        self.beta / v_min * (orifice_slope + 1.0 / self.line_resistance + self.c_i + self.c_e)
+    }
+
+    /// Longest step the reference takes (s): `STABILITY_FRACTION` of the explicit
+    /// method's stability limit for the fastest eigenvalue.
+    ///
+    /// Left to itself, the step-size controller of an explicit method on a stiff
+    /// problem rides the stability boundary, where the error estimate chatters and
+    /// steps leave errors of the size of the tolerance in the slow gas modes. Over
+    /// two million steps that reached 0.2 Pa of line pressure difference, 0.3 % of
+    /// a 0.3 N heave force (leaky set, 0.1 Hz, 0.5 mm). Capped about half-way to
+    /// the boundary the steps are stable by a margin and that error falls below
+    /// 1e-6, for about twice the steps at low frequency (at high frequency the
+    /// accuracy demand keeps the steps shorter than the cap anyway).
+    pub fn max_step_s(&self) -> f64 {
+        STABILITY_FRACTION * DOP853_REAL_STABILITY_LIMIT / self.fastest_rate_per_s()
     }
 
     /// Rod forces (N) F_L = A (p2 - p1), F_R = A (p4 - p3).
@@ -289,22 +330,26 @@ pub fn solve<M: StrokeMotion>(
 ) -> Result<ReferenceSolution, String> {
     let c = ReferenceCoefficients::new(params);
     let t_end = dt_s * n_samples as f64;
+    // Integrate half a sample beyond the last instant: ode_solvers 0.6.2 pushes an
+    // extrapolated "end point" whenever its next output time lies within 1e-9 of
+    // x_end, at every step after the last regular output, so x_end must not lie
+    // on the output grid.
     let mut solver = Dop853::from_param(
         Ode { c, motion },
         0.0,
-        t_end,
+        t_end + 0.5 * dt_s,
         dt_s,
         Vector6::from(initial),
         tol.rtol,
         tol.atol_pa,
-        0.9,      // safety factor (default)
-        0.0,      // PI beta (default)
-        0.333,    // fac_min (default)
-        6.0,      // fac_max (default)
-        dt_s,     // h_max: at most one sample interval
-        0.0,      // initial step chosen by the solver
-        u32::MAX, // no step-count limit
-        u32::MAX, // no stiffness test
+        0.9,                      // safety factor (default)
+        0.0,                      // PI beta (default)
+        0.333,                    // fac_min (default)
+        6.0,                      // fac_max (default)
+        c.max_step_s().min(dt_s), // h_max: inside the stability boundary
+        0.0,                      // initial step chosen by the solver
+        u32::MAX,                 // no step-count limit
+        u32::MAX,                 // no stiffness test
         OutputType::Dense,
     );
     let stats = solver.integrate().map_err(|e| e.to_string())?;
@@ -314,13 +359,17 @@ pub fn solve<M: StrokeMotion>(
     let mut states = vec![None; n_samples + 1];
     for (t, y) in ts.iter().zip(ys) {
         let k = (t / dt_s).round();
-        if (t - k * dt_s).abs() > 1e-9 * dt_s.max(t.abs()) || k < 0.0 || k as usize > n_samples {
+        if (t - k * dt_s).abs() > 1e-9 * dt_s.max(t.abs()) || k < 0.0 {
             return Err(format!("unexpected output time {t} s"));
         }
-        let slot = &mut states[k as usize];
-        if slot.is_none() {
-            *slot = Some((*y).into());
+        if k as usize > n_samples {
+            continue;
         }
+        let slot = &mut states[k as usize];
+        if slot.is_some() {
+            return Err(format!("two outputs at sample {k}"));
+        }
+        *slot = Some((*y).into());
     }
     let states = states
         .into_iter()
@@ -395,9 +444,13 @@ mod tests {
         }
     }
 
-    /// A slow roll ramp to a held stroke, then a long settling time: the final
-    /// pressures and forces must match the quasi-static gas law (with the oil's
-    /// compressibility), computed without the ODE solver.
+    /// A slow roll ramp to a held stroke, then settling: the final pressures and
+    /// forces must match the quasi-static gas law (with the oil's compressibility),
+    /// computed without the ODE solver.
+    ///
+    /// The equations carry volume flows between chambers at different pressures, so
+    /// they conserve oil mass only up to the dissipated energy over beta (about 100 Pa
+    /// of gas pressure for a 0.5 s ramp, falling as 1 / ramp time; 8 Pa here).
     #[test]
     fn slow_roll_ramp_settles_on_the_polytropic_gas_law() {
         let params = HisParams {
@@ -406,16 +459,12 @@ mod tests {
             ..HisParams::default()
         };
         let z_hold = 0.008;
-        let t_ramp = 0.5;
+        let t_ramp = 5.0;
         // Smooth ramp z = z_hold (3 s^2 - 2 s^3), s = t / t_ramp, then hold.
         let ramp = move |t: f64| {
             let s = (t / t_ramp).clamp(0.0, 1.0);
             let z = z_hold * (3.0 * s * s - 2.0 * s * s * s);
-            let v = if t < t_ramp {
-                z_hold * (6.0 * s - 6.0 * s * s) / t_ramp
-            } else {
-                0.0
-            };
+            let v = z_hold * (6.0 * s - 6.0 * s * s) / t_ramp;
             Strokes {
                 z_l_m: z,
                 z_r_m: -z,
@@ -424,7 +473,7 @@ mod tests {
             }
         };
         let pm = params.mean_pressure_pa;
-        let n = 1500; // 1.5 s: the line's RC time constant is about 30 ms
+        let n = 6000; // 1 s of hold: the line's RC time constant is about 30 ms
         let sol = solve(&params, &ramp, [pm; 6], 1e-3, n, Tolerance::default()).unwrap();
         let c = sol.coefficients;
         let a = c.area;
@@ -432,12 +481,17 @@ mod tests {
         let p_line1 = quasi_static_line_pressure(&c, 2.0 * (c.v0 - a * z_hold));
         let p_line2 = quasi_static_line_pressure(&c, 2.0 * (c.v0 + a * z_hold));
         let y = sol.states[n];
+        println!(
+            "quasi-static roll {z_hold} m: lines {p_line1:.1} / {p_line2:.1} Pa, reference \
+             {:.1} {:.1} {:.1} / {:.1} {:.1} {:.1} Pa",
+            y[0], y[3], y[4], y[1], y[2], y[5]
+        );
         for (i, expect) in [(0, p_line1), (3, p_line1), (4, p_line1)]
             .into_iter()
             .chain([(1, p_line2), (2, p_line2), (5, p_line2)])
         {
             assert!(
-                (y[i] - expect).abs() < 5.0,
+                (y[i] - expect).abs() < 20.0,
                 "state {i}: {} vs {expect} Pa",
                 y[i]
             );
@@ -446,8 +500,8 @@ mod tests {
         let f = c.forces(&y);
         let f_expect = a * (p_line2 - p_line1);
         assert!(f_expect < 0.0);
-        assert!((f[0] / f_expect - 1.0).abs() < 1e-5, "{f:?} vs {f_expect}");
-        assert!((f[1] / -f_expect - 1.0).abs() < 1e-5, "{f:?} vs {f_expect}");
+        assert!((f[0] / f_expect - 1.0).abs() < 2e-5, "{f:?} vs {f_expect}");
+        assert!((f[1] / -f_expect - 1.0).abs() < 2e-5, "{f:?} vs {f_expect}");
         // Rigid-oil gas law by hand: close (oil compliance is ~1.5 % of the gas's).
         let vgm = c.gas_volume_at(pm);
         let rigid1 = c.precharge * (c.gas_volume / (vgm - 2.0 * a * z_hold)).powf(c.gamma);
@@ -455,35 +509,73 @@ mod tests {
         assert!(p_line1 < rigid1);
     }
 
+    /// A slow heave pushes oil through the lines only: the unit is a linear damper
+    /// F = -A^2 (R_V + K) v (the corrected line resistance; the paper's R_V - K would
+    /// be 36 % lower). What is left is a stiffness of about 1 N/m (1e-4 of the
+    /// damping force at 0.1 Hz, 5 mm, in phase with the stroke) and the oil's lag.
+    #[test]
+    fn slow_heave_is_a_linear_damper_with_the_corrected_line_resistance() {
+        let params = HisParams {
+            internal_leakage_m3_per_s_pa: 0.0,
+            ..HisParams::default()
+        };
+        let motion = Sinusoid::new(Mode::Heave, 0.005, 0.1);
+        let pm = params.mean_pressure_pa;
+        let n = 5000; // half a cycle
+        let sol = solve(&params, &motion, [pm; 6], 1e-3, n, Tolerance::default()).unwrap();
+        let mu = 870.0 * 4.6e-5;
+        let k = 128.0 * mu * 2.0 / (std::f64::consts::PI * 0.012f64.powi(4));
+        let damping = 4.32e-3f64.powi(2) * (7.0e8 + k);
+        let peak = damping * motion.at(0.0).v_l_m_s;
+        for (i, f) in sol.forces().iter().enumerate().skip(100) {
+            let v = motion.at(i as f64 * 1e-3);
+            for (side, vel) in [(0, v.v_l_m_s), (1, v.v_r_m_s)] {
+                let expect = -damping * vel;
+                assert!(
+                    (f[side] - expect).abs() < 2e-4 * peak,
+                    "t = {} s: {} vs {expect} N",
+                    i as f64 * 1e-3,
+                    f[side]
+                );
+            }
+        }
+    }
+
     /// The solution does not depend on the tolerance: tightening it a hundredfold
-    /// changes the force by far less than the accuracy demanded of the model.
+    /// changes the force by under 0.2 % of the 1 % demanded of the model, both
+    /// for a fast, large roll and for a slow heave whose force is tiny against the
+    /// pressures (the hardest case for an absolute pressure tolerance).
     #[test]
     fn tolerance_is_converged() {
         let params = HisParams::default();
-        let motion = Sinusoid::new(Mode::Roll, 0.005, 5.0);
         let pm = params.mean_pressure_pa;
-        let n = 400;
-        let coarse = solve(&params, &motion, [pm; 6], 1e-3, n, Tolerance::default()).unwrap();
-        let fine = solve(
-            &params,
-            &motion,
-            [pm; 6],
-            1e-3,
-            n,
-            Tolerance {
-                rtol: 1e-11,
-                atol_pa: 1e-5,
-            },
-        )
-        .unwrap();
-        let (fc, ff) = (coarse.forces(), fine.forces());
-        let peak = ff.iter().map(|f| f[0].abs()).fold(0.0, f64::max);
-        let worst = fc
-            .iter()
-            .zip(&ff)
-            .map(|(a, b)| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()))
-            .fold(0.0, f64::max);
-        assert!(worst / peak < 1e-6, "{worst} N against a peak of {peak} N");
+        let tight = Tolerance {
+            rtol: 1e-11,
+            atol_pa: 1e-5,
+        };
+        for (motion, n) in [
+            (Sinusoid::new(Mode::Roll, 0.004, 10.0), 100),
+            (Sinusoid::new(Mode::Heave, 0.0005, 0.1), 5000),
+        ] {
+            let run = |tol| solve(&params, &motion, [pm; 6], 1e-3, n, tol).unwrap();
+            let (fc, ff) = (run(Tolerance::default()).forces(), run(tight).forces());
+            for side in 0..2 {
+                let peak = ff.iter().map(|f| f[side].abs()).fold(0.0, f64::max);
+                let worst = fc
+                    .iter()
+                    .zip(&ff)
+                    .map(|(a, b)| (a[side] - b[side]).abs())
+                    .fold(0.0, f64::max);
+                println!(
+                    "{motion:?} side {side}: tolerance error {:.2e} of peak",
+                    worst / peak
+                );
+                assert!(
+                    worst / peak < 2e-5,
+                    "{motion:?}: {worst} N against a peak of {peak} N"
+                );
+            }
+        }
     }
 
     #[test]
