@@ -156,7 +156,14 @@ fn cantools_decodes_what_rust_encodes() {
                 m.def().name
             );
         }
-        // The E2E fields decode too, and the CRC cantools sees is the one we computed.
+        // The E2E fields decode too, and a CRC written from the document in Python
+        // agrees with the Rust encoder's.
         assert!(d["signals"]["crc"].is_number() && d["signals"]["counter"].is_number());
+        assert_eq!(
+            d["crc_ok"],
+            true,
+            "{}: CRC differs from the documented algorithm",
+            m.def().name
+        );
     }
 }

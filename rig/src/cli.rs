@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-use crate::{can_cmd, model_sweep};
+use crate::{can_cmd, model_sweep, simdev_cmd};
 
 /// Exit code for a run that completed.
 pub const EXIT_OK: u8 = 0;
@@ -31,6 +31,18 @@ enum Command {
     /// Facts about the rig's CAN message set.
     #[command(subcommand)]
     Can(CanCommand),
+    /// Run the simulated HIS prototype (two servo-hydraulic actuators driving the
+    /// HIS model, load cells, watchdog, fault injection) on a CAN interface, as a
+    /// separate process that behaves like the physical rig.
+    Simdev {
+        /// CAN interface to serve (e.g. vcan0, can0).
+        #[arg(long, value_name = "IFACE")]
+        can: String,
+        /// TOML file with a [simdev] table (actuators, load cells, watchdog, faults)
+        /// and a [his] table; missing keys take their defaults.
+        #[arg(long, value_name = "FILE.toml")]
+        config: Option<PathBuf>,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -158,5 +170,6 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             can_cmd::busload_command(rate_hz, bitrate)
         }
         Command::Can(CanCommand::Dbc) => can_cmd::dbc_command(),
+        Command::Simdev { can, config } => simdev_cmd::command(&can, config.as_deref()),
     }
 }

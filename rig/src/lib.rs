@@ -5,3 +5,4 @@ pub mod cli;
 pub mod model_sweep;
 pub mod plot;
 pub mod run_dir;
+pub mod simdev_cmd;

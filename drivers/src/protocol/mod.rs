@@ -5,6 +5,7 @@ pub mod busload;
 pub mod catalog;
 pub mod codec;
 pub mod dbc;
+pub mod doc;
 pub mod e2e;
 mod frame;
 pub mod messages;

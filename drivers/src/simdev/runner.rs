@@ -1,0 +1,133 @@
+//! Running a simulated device on real time: its own thread (in-process, on the
+//! memory bus) or a process's main loop (`hisrig simdev`, on SocketCAN).
+//!
+//! The loop wakes at the device's internal rate on absolute deadlines, hands every
+//! received frame to the device, advances it to the present and sends what is due.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+
+use super::SimDevice;
+use crate::clock;
+use crate::protocol::Frame;
+use crate::transport::{BusEvent, SendError, Transport};
+
+/// What a run of the device loop saw.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RunnerReport {
+    /// Loop iterations.
+    pub cycles: u64,
+    /// Iterations that woke more than one internal period late.
+    pub late_cycles: u64,
+    /// Frames handed to the device.
+    pub frames_received: u64,
+    /// Frames sent.
+    pub frames_sent: u64,
+    /// Frames dropped on a full transmit queue.
+    pub tx_queue_full: u64,
+    /// Bus error frames and frames outside the protocol.
+    pub bus_events: u64,
+}
+
+/// Why the device loop stopped on its own.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RunnerError {
+    /// The bus failed or closed.
+    #[error("bus: {0}")]
+    Bus(String),
+}
+
+/// Runs `device` on `transport` until `stop` is set; returns what it saw.
+pub fn run<T: Transport>(
+    device: &mut SimDevice,
+    transport: &mut T,
+    stop: &AtomicBool,
+) -> Result<RunnerReport, RunnerError> {
+    let period = 1.0 / device.config().internal_rate_hz;
+    let mut out: Vec<Frame> = Vec::with_capacity(64);
+    let mut report = RunnerReport::default();
+    let start = clock::now_s();
+    let mut deadline = start;
+    while !stop.load(Ordering::Relaxed) {
+        deadline += period;
+        clock::sleep_until(deadline);
+        let now = clock::now_s();
+        if now - deadline > period {
+            report.late_cycles += 1;
+        }
+        report.cycles += 1;
+        let t = now - start;
+        // Bounded so a flooding bus cannot starve the physics.
+        for _ in 0..256 {
+            match transport.try_recv() {
+                Ok(Some(BusEvent::Frame(r))) => {
+                    device.receive(t, &r.frame);
+                    report.frames_received += 1;
+                }
+                Ok(Some(_)) => report.bus_events += 1,
+                Ok(None) => break,
+                Err(e) => return Err(RunnerError::Bus(e.to_string())),
+            }
+        }
+        out.clear();
+        device.advance(t, &mut out);
+        for f in &out {
+            match transport.send(f) {
+                Ok(()) => report.frames_sent += 1,
+                Err(SendError::QueueFull) => report.tx_queue_full += 1,
+                Err(e) => return Err(RunnerError::Bus(e.to_string())),
+            }
+        }
+        // Far behind (a stalled machine): catch up on time instead of bursting.
+        if clock::now_s() - deadline > 100.0 * period {
+            deadline = clock::now_s();
+        }
+    }
+    Ok(report)
+}
+
+/// A simulated device running on its own thread.
+pub struct RunningDevice {
+    stop: Arc<AtomicBool>,
+    join: Option<JoinHandle<(SimDevice, Result<RunnerReport, RunnerError>)>>,
+}
+
+impl RunningDevice {
+    /// Starts `device` on a thread of its own, talking on `transport`.
+    pub fn spawn<T: Transport + 'static>(
+        mut device: SimDevice,
+        mut transport: T,
+    ) -> std::io::Result<RunningDevice> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        let join = std::thread::Builder::new()
+            .name("simdev".into())
+            .spawn(move || {
+                let r = run(&mut device, &mut transport, &flag);
+                (device, r)
+            })?;
+        Ok(RunningDevice {
+            stop,
+            join: Some(join),
+        })
+    }
+
+    /// Stops the thread and returns the device (for inspection) and the report.
+    pub fn stop(mut self) -> (Option<SimDevice>, Result<RunnerReport, RunnerError>) {
+        self.stop.store(true, Ordering::Relaxed);
+        match self.join.take().map(|j| j.join()) {
+            Some(Ok((device, report))) => (Some(device), report),
+            _ => (None, Err(RunnerError::Bus("device thread panicked".into()))),
+        }
+    }
+}
+
+impl Drop for RunningDevice {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(j) = self.join.take() {
+            let _ = j.join();
+        }
+    }
+}

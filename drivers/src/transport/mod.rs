@@ -1,0 +1,70 @@
+//! Transports: how frames get on and off a bus. One small trait, two
+//! implementations (SocketCAN for real adapters and vcan, an in-memory pair for
+//! in-process use), so the same controller and device code runs on both.
+
+pub mod memory;
+pub mod socketcan;
+
+use std::time::{Duration, SystemTime};
+
+use crate::protocol::Frame;
+
+/// A frame as received, with its receive timestamp.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Received {
+    /// The frame.
+    pub frame: Frame,
+    /// When it was received: the kernel's receive timestamp on SocketCAN, the
+    /// send time on the in-memory bus (wall clock either way).
+    pub timestamp: SystemTime,
+}
+
+/// Something that came off the bus.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BusEvent {
+    /// A classical data frame with an 11-bit identifier.
+    Frame(Received),
+    /// A bus error reported by the controller (error frame).
+    Error(String),
+    /// A frame outside the rig's protocol (extended id, remote frame, CAN FD):
+    /// reported so it can be counted, never decoded.
+    Foreign {
+        /// Raw identifier as received.
+        raw_id: u32,
+    },
+}
+
+/// Why a frame was not sent.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SendError {
+    /// The transmit queue is full: the frame was dropped. Not fatal; count it.
+    #[error("transmit queue full, frame dropped")]
+    QueueFull,
+    /// The other end is gone.
+    #[error("bus closed")]
+    Closed,
+    /// Any other I/O failure.
+    #[error("send failed: {0}")]
+    Io(String),
+}
+
+/// Why receiving failed (as opposed to nothing being pending).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RecvError {
+    /// The other end is gone.
+    #[error("bus closed")]
+    Closed,
+    /// Any other I/O failure.
+    #[error("receive failed: {0}")]
+    Io(String),
+}
+
+/// A bus endpoint.
+pub trait Transport: Send {
+    /// Queues one frame for transmission without blocking.
+    fn send(&mut self, frame: &Frame) -> Result<(), SendError>;
+    /// The next pending event, if any, without blocking.
+    fn try_recv(&mut self) -> Result<Option<BusEvent>, RecvError>;
+    /// The next event, waiting at most `timeout`.
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<BusEvent>, RecvError>;
+}

@@ -1,0 +1,161 @@
+//! SocketCAN transport through the `socketcan` crate: real adapters and vcan.
+//!
+//! Non-blocking raw socket with kernel receive timestamps (SO_TIMESTAMP) and all
+//! error frames enabled, so bus errors reach the caller instead of vanishing.
+
+use std::io::ErrorKind;
+use std::os::fd::AsRawFd;
+use std::time::{Duration, SystemTime};
+
+use socketcan::{
+    CanFrame, CanSocket, EmbeddedFrame, Frame as _, Socket, SocketOptions, StandardId,
+};
+
+use super::{BusEvent, Received, RecvError, SendError, Transport};
+use crate::protocol::Frame;
+
+/// Why a SocketCAN interface could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum OpenError {
+    /// The kernel has no AF_CAN support at all.
+    #[error(
+        "{iface}: this kernel has no SocketCAN support (socket(AF_CAN) failed: {source}); \
+         on such a machine run the CAN tests through tests/vcan-vm/run"
+    )]
+    NoKernelSupport {
+        /// Interface asked for.
+        iface: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Any other failure (no such interface, permissions...).
+    #[error("{iface}: cannot open CAN interface: {source}")]
+    Io {
+        /// Interface asked for.
+        iface: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+}
+
+/// A SocketCAN raw socket bound to one interface.
+pub struct SocketCanTransport {
+    socket: CanSocket,
+    iface: String,
+}
+
+impl SocketCanTransport {
+    /// Opens `iface` (e.g. `can0`, `vcan0`).
+    pub fn open(iface: &str) -> Result<SocketCanTransport, OpenError> {
+        let socket = CanSocket::open(iface).map_err(|source| {
+            if source.raw_os_error() == Some(libc::EAFNOSUPPORT) {
+                OpenError::NoKernelSupport {
+                    iface: iface.to_string(),
+                    source,
+                }
+            } else {
+                OpenError::Io {
+                    iface: iface.to_string(),
+                    source,
+                }
+            }
+        })?;
+        let io = |source| OpenError::Io {
+            iface: iface.to_string(),
+            source,
+        };
+        socket.set_nonblocking(true).map_err(io)?;
+        socket.set_recv_timestamp(true).map_err(io)?;
+        socket.set_error_filter_accept_all().map_err(io)?;
+        Ok(SocketCanTransport {
+            socket,
+            iface: iface.to_string(),
+        })
+    }
+
+    /// The interface name.
+    pub fn iface(&self) -> &str {
+        &self.iface
+    }
+
+    fn convert(frame: CanFrame, timestamp: SystemTime) -> BusEvent {
+        match frame {
+            CanFrame::Data(d) => match d.id() {
+                socketcan::Id::Standard(id) => match Frame::new(id.as_raw(), d.data()) {
+                    Some(frame) => BusEvent::Frame(Received { frame, timestamp }),
+                    None => BusEvent::Foreign { raw_id: d.raw_id() },
+                },
+                socketcan::Id::Extended(_) => BusEvent::Foreign { raw_id: d.raw_id() },
+            },
+            CanFrame::Remote(r) => BusEvent::Foreign { raw_id: r.raw_id() },
+            CanFrame::Error(e) => BusEvent::Error(e.into_error().to_string()),
+        }
+    }
+}
+
+impl Transport for SocketCanTransport {
+    fn send(&mut self, frame: &Frame) -> Result<(), SendError> {
+        let id = StandardId::new(frame.id())
+            .ok_or_else(|| SendError::Io(format!("id 0x{:X} not 11-bit", frame.id())))?;
+        let data = socketcan::CanDataFrame::new(id, frame.data())
+            .ok_or_else(|| SendError::Io("payload longer than 8 bytes".into()))?;
+        match self.socket.write_frame(&data) {
+            Ok(()) => Ok(()),
+            // ENOBUFS: the interface's tx queue is full; EAGAIN: the socket's.
+            Err(e)
+                if e.kind() == ErrorKind::WouldBlock || e.raw_os_error() == Some(libc::ENOBUFS) =>
+            {
+                Err(SendError::QueueFull)
+            }
+            Err(e) => Err(SendError::Io(e.to_string())),
+        }
+    }
+
+    fn try_recv(&mut self) -> Result<Option<BusEvent>, RecvError> {
+        match self.socket.read_frame_with_timestamp() {
+            Ok((frame, ts)) => Ok(Some(Self::convert(frame, ts))),
+            Err(e) if e.kind() == ErrorKind::WouldBlock || e.kind() == ErrorKind::Interrupted => {
+                Ok(None)
+            }
+            Err(e) => Err(RecvError::Io(e.to_string())),
+        }
+    }
+
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<BusEvent>, RecvError> {
+        if let Some(e) = self.try_recv()? {
+            return Ok(Some(e));
+        }
+        let mut fds = libc::pollfd {
+            fd: self.socket.as_raw_fd(),
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        let ms = timeout.as_millis().min(i32::MAX as u128) as i32;
+        // SAFETY: one valid pollfd on a socket this struct owns, for the duration of the call.
+        let n = unsafe { libc::poll(&mut fds, 1, ms) };
+        if n < 0 {
+            let e = std::io::Error::last_os_error();
+            if e.kind() == ErrorKind::Interrupted {
+                return Ok(None);
+            }
+            return Err(RecvError::Io(e.to_string()));
+        }
+        self.try_recv()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn opening_without_kernel_support_says_what_to_do() {
+        // On machines without AF_CAN (like CI's kernel) the error must be explicit;
+        // where CAN exists, a missing interface is an I/O error naming it.
+        match SocketCanTransport::open("hisrig-no-such0") {
+            Err(OpenError::NoKernelSupport { iface, .. }) => assert_eq!(iface, "hisrig-no-such0"),
+            Err(OpenError::Io { iface, .. }) => assert_eq!(iface, "hisrig-no-such0"),
+            Ok(_) => panic!("an interface that does not exist opened"),
+        }
+    }
+}

@@ -1,0 +1,418 @@
+//! The CAN path for real: a controller (this test, through `CanDevice` on a
+//! SocketCAN socket) and `hisrig simdev` as a separate process on vcan. Enabling,
+//! streaming setpoints, forces against the HIS model, the device watchdog, e-stop,
+//! fault injection, and a `candump` capture decoded by `cantools` with the DBC.
+//!
+//! Needs vcan: run through `tests/vcan-vm/run` (`./run-tests` does), which runs
+//! these natively on a host with vcan and in a QEMU guest otherwise. The guest is
+//! 20-35x slower and stalls now and then, so the checks are on behaviour, with
+//! generous time limits, never on per-cycle timing.
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use hisrig_drivers::clock;
+use hisrig_drivers::device::{ActuatorSetpoint, CanDevice, Device, Measurements};
+use hisrig_drivers::protocol::{
+    CommandCode, ControllerState, DeviceFaults, DeviceState, Message, SimFaultKind,
+};
+use hisrig_drivers::transport::socketcan::SocketCanTransport;
+use hisrig_model::his::{HisModel, HisParams};
+use hisrig_model::signals::{Excitation, Motion, SteppedSine};
+use hisrig_model::Strokes;
+
+const IGNORE: &str = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)";
+
+fn iface() -> String {
+    std::env::var("HISRIG_VCAN").unwrap_or_else(|_| "vcan0".into())
+}
+
+/// The `hisrig` binary: `HISRIG_BIN`, or beside this test's target directory.
+fn hisrig_bin() -> PathBuf {
+    if let Ok(p) = std::env::var("HISRIG_BIN") {
+        return PathBuf::from(p);
+    }
+    let exe = std::env::current_exe().expect("test executable path");
+    // target/<profile>/deps/<test> -> target/<profile>/hisrig
+    let bin = exe
+        .parent()
+        .and_then(|d| d.parent())
+        .map(|d| d.join("hisrig"));
+    match bin {
+        Some(b) if b.exists() => b,
+        _ => panic!("hisrig binary not found next to {}: build it first (cargo build -p hisrig) or set HISRIG_BIN", exe.display()),
+    }
+}
+
+/// `hisrig simdev` on the test interface, stopped (SIGTERM) when dropped.
+struct Simdev {
+    child: Child,
+}
+
+impl Simdev {
+    fn start(config: Option<&str>) -> Simdev {
+        let mut cmd = Command::new(hisrig_bin());
+        cmd.args(["simdev", "--can", &iface()])
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit());
+        let dir = tempfile_dir();
+        if let Some(text) = config {
+            let path = dir.join(format!("simdev-{}.toml", std::process::id()));
+            std::fs::write(&path, text).unwrap();
+            cmd.arg("--config").arg(path);
+        }
+        Simdev {
+            child: cmd.spawn().expect("hisrig simdev starts"),
+        }
+    }
+}
+
+impl Drop for Simdev {
+    fn drop(&mut self) {
+        // SAFETY: sending a signal to our own child process.
+        unsafe { libc::kill(self.child.id() as i32, libc::SIGTERM) };
+        let _ = self.child.wait();
+    }
+}
+
+fn tempfile_dir() -> PathBuf {
+    std::env::temp_dir()
+}
+
+fn controller() -> CanDevice<SocketCanTransport> {
+    CanDevice::new(SocketCanTransport::open(&iface()).expect("vcan interface opens"))
+}
+
+/// Polls (sending heartbeats every 20 ms and holding setpoints if given) until
+/// `done` says so or `timeout_s` passes; returns the last measurements.
+fn wait_until(
+    dev: &mut CanDevice<SocketCanTransport>,
+    hold: Option<[ActuatorSetpoint; 2]>,
+    timeout_s: f64,
+    done: impl Fn(&Measurements) -> bool,
+) -> Option<Measurements> {
+    let start = clock::now_s();
+    let mut next_heartbeat = start;
+    let mut t = start;
+    while t - start < timeout_s {
+        t += 0.001;
+        clock::sleep_until(t);
+        let now = clock::now_s();
+        if now >= next_heartbeat {
+            dev.heartbeat(ControllerState::Running).unwrap();
+            next_heartbeat = now + 0.02;
+        }
+        if let Some(sp) = hold {
+            dev.send_setpoints(&sp).unwrap();
+        }
+        let m = *dev.poll(now);
+        if done(&m) {
+            return Some(m);
+        }
+    }
+    None
+}
+
+fn state(m: &Measurements) -> Option<DeviceState> {
+    m.status.map(|s| s.value.state)
+}
+
+fn zero() -> [ActuatorSetpoint; 2] {
+    [ActuatorSetpoint::default(); 2]
+}
+
+/// Starts a device and brings it to Enabled.
+fn enabled(config: Option<&str>) -> (Simdev, CanDevice<SocketCanTransport>) {
+    let sim = Simdev::start(config);
+    let mut dev = controller();
+    wait_until(&mut dev, None, 20.0, |m| {
+        state(m) == Some(DeviceState::Disabled)
+    })
+    .expect("the simulated device reports Disabled after start");
+    dev.command(CommandCode::Enable).unwrap();
+    wait_until(&mut dev, Some(zero()), 5.0, |m| {
+        state(m) == Some(DeviceState::Enabled)
+    })
+    .expect("the device enables on command");
+    (sim, dev)
+}
+
+/// One recorded control cycle.
+#[derive(Clone, Copy)]
+struct Sample {
+    t_s: f64,
+    setpoint: Strokes,
+    position_m: [f64; 2],
+    force_n: [f64; 2],
+}
+
+/// Streams `signal` at 1 kHz and records what comes back.
+fn stream(dev: &mut CanDevice<SocketCanTransport>, signal: &dyn Excitation) -> Vec<Sample> {
+    let mut out = Vec::new();
+    let start = clock::now_s();
+    let mut deadline = start;
+    let mut next_heartbeat = start;
+    loop {
+        deadline += 0.001;
+        clock::sleep_until(deadline);
+        let now = clock::now_s();
+        let t = now - start;
+        if t > signal.duration_s() {
+            break;
+        }
+        let s = signal.sample(t).strokes;
+        if now >= next_heartbeat {
+            dev.heartbeat(ControllerState::Running).unwrap();
+            next_heartbeat = now + 0.02;
+        }
+        dev.send_setpoints(&[
+            ActuatorSetpoint {
+                position_m: s.z_l_m,
+                velocity_m_s: None,
+            },
+            ActuatorSetpoint {
+                position_m: s.z_r_m,
+                velocity_m_s: None,
+            },
+        ])
+        .unwrap();
+        let m = dev.poll(now);
+        if let (Some(l), Some(r)) = (m.feedback[0], m.feedback[1]) {
+            if let (Some(pl), Some(pr), Some(fl), Some(fr)) = (
+                l.value.position_m,
+                r.value.position_m,
+                l.value.force_n,
+                r.value.force_n,
+            ) {
+                out.push(Sample {
+                    t_s: t,
+                    setpoint: s,
+                    position_m: [pl, pr],
+                    force_n: [fl, fr],
+                });
+            }
+        }
+    }
+    out
+}
+
+#[test]
+#[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
+fn setpoints_stream_and_forces_match_the_his_model() {
+    let _ = IGNORE;
+    // Capture the whole exchange with candump while it runs (can-utils).
+    let log = tempfile_dir().join(format!("hisrig-candump-{}.log", std::process::id()));
+    let mut candump = Command::new("candump")
+        .args(["-L", &iface()])
+        .stdout(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .expect("candump (can-utils) is needed: tests/vcan-vm/setup installs it");
+    std::thread::sleep(Duration::from_millis(200));
+
+    let (_sim, mut dev) = enabled(None);
+    let signal = SteppedSine::new(Motion::Roll, 0.002, &[1.0], 2, 0.5).unwrap();
+    let samples = stream(&mut dev, &signal);
+    dev.command(CommandCode::Disable).unwrap();
+    let received_forces: Vec<f64> = samples.iter().map(|s| s.force_n[0]).collect();
+    std::thread::sleep(Duration::from_millis(300));
+    // SAFETY: signalling our own child.
+    unsafe { libc::kill(candump.id() as i32, libc::SIGINT) };
+    let _ = candump.wait();
+
+    assert!(
+        samples.len() > 1000,
+        "only {} cycles with feedback",
+        samples.len()
+    );
+    // The actuators follow: the position error stays within what 5 ms of delay
+    // and a 40 Hz servo allow at 1 Hz, 2 mm (about 0.1 mm), with slack for the guest.
+    let worst_tracking = samples
+        .iter()
+        .skip(100)
+        .map(|s| (s.position_m[0] - s.setpoint.z_l_m).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        worst_tracking < 0.6e-3,
+        "position error up to {worst_tracking} m"
+    );
+    // Roll: the sides move in opposition.
+    let mid = &samples[samples.len() / 2];
+    assert!(mid.position_m[0] * mid.position_m[1] <= 0.0);
+
+    // Forces: an HIS model driven by the measured positions gives the same peak
+    // force (the load cells add noise and a 100 Hz filter).
+    let mut model = HisModel::new(&HisParams::default()).unwrap();
+    let mut peak_model: f64 = 0.0;
+    let mut peak_measured: f64 = 0.0;
+    for w in samples.windows(2) {
+        let dt = w[1].t_s - w[0].t_s;
+        if dt <= 0.0 {
+            continue;
+        }
+        let v = |i: usize| (w[1].position_m[i] - w[0].position_m[i]) / dt;
+        let out = model.step(
+            Strokes {
+                z_l_m: w[1].position_m[0],
+                z_r_m: w[1].position_m[1],
+                v_l_m_s: v(0),
+                v_r_m_s: v(1),
+            },
+            dt,
+        );
+        peak_model = peak_model.max(out.f_l_n.abs());
+        peak_measured = peak_measured.max(w[1].force_n[0].abs());
+    }
+    assert!(
+        peak_model > 2000.0,
+        "roll at 2 mm should load the unit: model peak {peak_model} N"
+    );
+    assert!(
+        (peak_measured / peak_model - 1.0).abs() < 0.15,
+        "measured peak {peak_measured} N vs model {peak_model} N"
+    );
+
+    // The capture, decoded by cantools with the DBC, holds the forces we received.
+    let out = Command::new("python3")
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/decode_candump.py"
+        ))
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../drivers/hisrig.dbc"
+        ))
+        .arg(&log)
+        .output()
+        .expect("python3 with cantools is needed (./run-tests installs it)");
+    assert!(
+        out.status.success(),
+        "decoding the capture failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let decoded: Vec<f64> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| l.parse().ok())
+        .collect();
+    assert!(
+        decoded.len() >= received_forces.len() / 2,
+        "capture has {} FEEDBACK_L forces",
+        decoded.len()
+    );
+    // Every force the controller used appears in the capture, in order.
+    let mut it = decoded.iter();
+    let mut matched = 0;
+    let mut last = f64::NAN;
+    for f in &received_forces {
+        if *f == last {
+            continue; // the same frame seen by several polls
+        }
+        last = *f;
+        if it.any(|d| d == f) {
+            matched += 1;
+        }
+    }
+    let distinct = {
+        let mut v = received_forces.clone();
+        v.dedup();
+        v.len()
+    };
+    assert!(
+        matched as f64 >= 0.99 * distinct as f64,
+        "{matched} of {distinct} received forces found in the capture"
+    );
+    let _ = std::fs::remove_file(&log);
+}
+
+#[test]
+#[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
+fn the_device_watchdog_trips_when_setpoints_stop() {
+    let (_sim, mut dev) = enabled(None);
+    // Heartbeats continue, setpoints stop: the 20 ms watchdog holds, ramps, faults.
+    let m = wait_until(&mut dev, None, 5.0, |m| {
+        m.status.is_some_and(|s| {
+            s.value.state == DeviceState::Fault && s.value.faults.has(DeviceFaults::WATCHDOG)
+        })
+    })
+    .expect("watchdog fault reported");
+    assert!(m.status.unwrap().value.setpoint_age_ms >= 20);
+    dev.command(CommandCode::ClearFault).unwrap();
+    wait_until(&mut dev, None, 5.0, |m| {
+        state(m) == Some(DeviceState::Disabled)
+    })
+    .expect("fault clears to Disabled");
+}
+
+#[test]
+#[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
+fn estop_wins_and_latches() {
+    let (_sim, mut dev) = enabled(None);
+    dev.command(CommandCode::EStop).unwrap();
+    wait_until(&mut dev, Some(zero()), 2.0, |m| {
+        state(m) == Some(DeviceState::EStop)
+    })
+    .expect("e-stop reported");
+    dev.command(CommandCode::Enable).unwrap();
+    let m = wait_until(&mut dev, Some(zero()), 0.5, |m| {
+        state(m) != Some(DeviceState::EStop)
+    });
+    assert!(m.is_none(), "enable must not leave e-stop");
+    dev.command(CommandCode::ClearFault).unwrap();
+    wait_until(&mut dev, None, 5.0, |m| {
+        state(m) == Some(DeviceState::Disabled)
+    })
+    .expect("clear fault leaves e-stop");
+}
+
+#[test]
+#[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
+fn injected_faults_are_detected_by_the_controller() {
+    let (_sim, mut dev) = enabled(None);
+    let hold = Some(zero());
+    let baseline = wait_until(&mut dev, hold, 1.0, |_| false).unwrap_or(*dev.measurements());
+    let fault = |dev: &mut CanDevice<SocketCanTransport>, kind, active, value| {
+        dev.send_message(&Message::SimFault {
+            kind,
+            active,
+            value,
+        })
+        .unwrap();
+    };
+
+    // Corrupted CRCs are refused and counted.
+    fault(&mut dev, SimFaultKind::CorruptCrc, true, 200_000);
+    let m = wait_until(&mut dev, hold, 5.0, |m| {
+        m.rx.bad_crc > baseline.rx.bad_crc + 20
+    })
+    .expect("bad CRCs counted");
+    fault(&mut dev, SimFaultKind::CorruptCrc, false, 0);
+
+    // Dropped frames show as counter gaps.
+    fault(&mut dev, SimFaultKind::DropFrames, true, 200_000);
+    let m2 = wait_until(&mut dev, hold, 5.0, |x| x.rx.lost > m.rx.lost + 20)
+        .expect("lost frames counted");
+    fault(&mut dev, SimFaultKind::DropFrames, false, 0);
+
+    // A force bias shows in the measured force at rest.
+    let before = m2.feedback[0].and_then(|f| f.value.force_n).unwrap_or(0.0);
+    fault(&mut dev, SimFaultKind::ForceBias, true, 2000);
+    wait_until(&mut dev, hold, 5.0, |x| {
+        x.feedback[0]
+            .and_then(|f| f.value.force_n)
+            .is_some_and(|f| (f - before - 2000.0).abs() < 300.0)
+    })
+    .expect("force bias visible");
+    fault(&mut dev, SimFaultKind::ForceBias, false, 0);
+
+    // Silence: feedback stops arriving (its receive time stops advancing).
+    fault(&mut dev, SimFaultKind::Silence, true, 0);
+    std::thread::sleep(Duration::from_millis(200));
+    let quiet = wait_until(&mut dev, hold, 0.3, |_| false).unwrap_or(*dev.measurements());
+    let last = quiet.feedback[0].unwrap().received_s;
+    let later = wait_until(&mut dev, hold, 0.3, |_| false).unwrap_or(*dev.measurements());
+    assert_eq!(
+        later.feedback[0].unwrap().received_s,
+        last,
+        "a silent device sent feedback"
+    );
+}
