@@ -59,6 +59,40 @@ enum CanCommand {
     },
     /// Print the message set as a DBC file (what drivers/hisrig.dbc holds).
     Dbc,
+    /// Switch a fault of a running `hisrig simdev` on or off at run time (sends one
+    /// SIM_FAULT frame; a real device ignores it).
+    SimFault {
+        /// CAN interface the simulated device listens on.
+        #[arg(long, value_name = "IFACE")]
+        can: String,
+        /// Which fault.
+        #[arg(long, value_enum)]
+        kind: SimFaultChoice,
+        /// Magnitude: drop-frames and corrupt-crc in parts per million, add-latency in
+        /// microseconds, freeze-sensor a mask (1 left, 2 right, 3 both), force-bias in N.
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
+        value: i32,
+        /// Switch the fault off instead of on.
+        #[arg(long)]
+        off: bool,
+    },
+}
+
+/// Fault kinds of the simulated device, as named on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SimFaultChoice {
+    /// Drop received and sent frames (value: ppm).
+    DropFrames,
+    /// Delay sent frames (value: us).
+    AddLatency,
+    /// Freeze sensors (value: mask).
+    FreezeSensor,
+    /// Bias the measured forces (value: N).
+    ForceBias,
+    /// Send nothing.
+    Silence,
+    /// Corrupt the CRC of sent frames (value: ppm).
+    CorruptCrc,
 }
 
 #[derive(Debug, Subcommand)]
@@ -171,5 +205,11 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         }
         Command::Can(CanCommand::Dbc) => can_cmd::dbc_command(),
         Command::Simdev { can, config } => simdev_cmd::command(&can, config.as_deref()),
+        Command::Can(CanCommand::SimFault {
+            can,
+            kind,
+            value,
+            off,
+        }) => simdev_cmd::sim_fault_command(&can, kind, value, !off),
     }
 }

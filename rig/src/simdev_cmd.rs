@@ -8,7 +8,10 @@ use std::sync::Arc;
 use hisrig_drivers::simdev::{runner, SimDevice, SimDeviceConfig};
 use hisrig_drivers::transport::socketcan::SocketCanTransport;
 
-use crate::cli::CliError;
+use hisrig_drivers::device::CanDevice;
+use hisrig_drivers::protocol::{Message, SimFaultKind};
+
+use crate::cli::{CliError, SimFaultChoice};
 
 /// Loads the `[simdev]` and `[his]` tables of `path` (defaults without a file).
 pub fn load_config(
@@ -63,6 +66,36 @@ pub fn command(iface: &str, config: Option<&Path>) -> Result<(), CliError> {
         rx.repeated,
         rx.lost,
         device.state()
+    );
+    Ok(())
+}
+
+/// Sends one SIM_FAULT frame on `iface`.
+pub fn sim_fault_command(
+    iface: &str,
+    kind: SimFaultChoice,
+    value: i32,
+    active: bool,
+) -> Result<(), CliError> {
+    let kind = match kind {
+        SimFaultChoice::DropFrames => SimFaultKind::DropFrames,
+        SimFaultChoice::AddLatency => SimFaultKind::AddLatency,
+        SimFaultChoice::FreezeSensor => SimFaultKind::FreezeSensor,
+        SimFaultChoice::ForceBias => SimFaultKind::ForceBias,
+        SimFaultChoice::Silence => SimFaultKind::Silence,
+        SimFaultChoice::CorruptCrc => SimFaultKind::CorruptCrc,
+    };
+    let transport = SocketCanTransport::open(iface).map_err(|e| CliError::Failed(e.into()))?;
+    let mut dev = CanDevice::new(transport);
+    dev.send_message(&Message::SimFault {
+        kind,
+        active,
+        value,
+    })
+    .map_err(|e| CliError::Failed(e.into()))?;
+    println!(
+        "sent SIM_FAULT {kind:?} {} value {value} on {iface}",
+        if active { "on" } else { "off" }
     );
     Ok(())
 }

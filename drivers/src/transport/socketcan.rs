@@ -19,22 +19,22 @@ use crate::protocol::Frame;
 pub enum OpenError {
     /// The kernel has no AF_CAN support at all.
     #[error(
-        "{iface}: this kernel has no SocketCAN support (socket(AF_CAN) failed: {source}); \
+        "{iface}: this kernel has no SocketCAN support (socket(AF_CAN) failed: {error}); \
          on such a machine run the CAN tests through tests/vcan-vm/run"
     )]
     NoKernelSupport {
         /// Interface asked for.
         iface: String,
         /// The OS error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// Any other failure (no such interface, permissions...).
-    #[error("{iface}: cannot open CAN interface: {source}")]
+    #[error("{iface}: cannot open CAN interface: {error}")]
     Io {
         /// Interface asked for.
         iface: String,
         /// The OS error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
 }
 
@@ -47,22 +47,19 @@ pub struct SocketCanTransport {
 impl SocketCanTransport {
     /// Opens `iface` (e.g. `can0`, `vcan0`).
     pub fn open(iface: &str) -> Result<SocketCanTransport, OpenError> {
-        let socket = CanSocket::open(iface).map_err(|source| {
-            if source.raw_os_error() == Some(libc::EAFNOSUPPORT) {
-                OpenError::NoKernelSupport {
-                    iface: iface.to_string(),
-                    source,
-                }
-            } else {
-                OpenError::Io {
-                    iface: iface.to_string(),
-                    source,
-                }
-            }
+        let socket = CanSocket::open(iface).map_err(|error| match kernel_support() {
+            Err(error) => OpenError::NoKernelSupport {
+                iface: iface.to_string(),
+                error,
+            },
+            Ok(()) => OpenError::Io {
+                iface: iface.to_string(),
+                error,
+            },
         })?;
-        let io = |source| OpenError::Io {
+        let io = |error| OpenError::Io {
             iface: iface.to_string(),
-            source,
+            error,
         };
         socket.set_nonblocking(true).map_err(io)?;
         socket.set_recv_timestamp(true).map_err(io)?;
@@ -91,6 +88,20 @@ impl SocketCanTransport {
             CanFrame::Error(e) => BusEvent::Error(e.into_error().to_string()),
         }
     }
+}
+
+/// Whether the kernel can create CAN raw sockets at all. Opening an interface
+/// looks its name up first, so without this a kernel lacking AF_CAN would only
+/// say "no such device".
+pub fn kernel_support() -> std::io::Result<()> {
+    // SAFETY: plain socket(2) call; the descriptor is closed right away.
+    let fd = unsafe { libc::socket(libc::AF_CAN, libc::SOCK_RAW, libc::CAN_RAW) };
+    if fd < 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    // SAFETY: closing the descriptor just created.
+    unsafe { libc::close(fd) };
+    Ok(())
 }
 
 impl Transport for SocketCanTransport {
