@@ -4,5 +4,6 @@ pub mod can_cmd;
 pub mod cli;
 pub mod model_sweep;
 pub mod plot;
+pub mod rt;
 pub mod run_dir;
 pub mod simdev_cmd;

@@ -20,6 +20,17 @@ impl HisModel {
     /// The model continues from its current state and input, so consecutive calls
     /// chain; the first step interpolates from wherever the previous one ended.
     pub fn run(&mut self, signal: &dyn Excitation, rate_hz: f64) -> Vec<RunSample> {
+        self.run_with(signal, rate_hz, |_| {})
+    }
+
+    /// As `run`, calling `on_step` with every sample as it is produced (progress
+    /// displays, early inspection).
+    pub fn run_with(
+        &mut self,
+        signal: &dyn Excitation,
+        rate_hz: f64,
+        mut on_step: impl FnMut(&RunSample),
+    ) -> Vec<RunSample> {
         let dt = 1.0 / rate_hz;
         let n = (signal.duration_s() * rate_hz - 1e-9).ceil().max(0.0) as usize;
         let mut out = Vec::with_capacity(n + 1);
@@ -33,7 +44,9 @@ impl HisModel {
             let t_s = k as f64 * dt;
             let input = signal.sample(t_s);
             let output = self.step(input.strokes, dt);
-            out.push(RunSample { t_s, input, output });
+            let sample = RunSample { t_s, input, output };
+            on_step(&sample);
+            out.push(sample);
         }
         out
     }

@@ -73,29 +73,14 @@ pub fn simulate(plan: &SweepPlan, progress: bool) -> anyhow::Result<SweepResult>
     let mut records = Vec::new();
     let mut cycles = Vec::new();
     for signal in &plan.signals {
-        let n = (signal.duration_s() * plan.rate_hz - 1e-9).ceil().max(0.0) as usize;
-        let mut samples = Vec::with_capacity(n + 1);
-        let first = signal.sample(0.0);
-        samples.push(RunSample {
-            t_s: 0.0,
-            input: first,
-            output: *model.last_output(),
-        });
         let mut segment = usize::MAX;
-        for k in 1..=n {
-            let t_s = k as f64 * dt;
-            let input = signal.sample(t_s);
-            if input.segment != segment {
-                segment = input.segment;
-                bar.set_message(format!("{} {} Hz", signal.motion(), input.freq_hz));
+        let samples = model.run_with(signal, plan.rate_hz, |s| {
+            if s.input.segment != segment {
+                segment = s.input.segment;
+                bar.set_message(format!("{} {} Hz", signal.motion(), s.input.freq_hz));
             }
-            let output = model.step(input.strokes, dt);
-            samples.push(RunSample { t_s, input, output });
-            if k % 1000 == 0 {
-                bar.inc(1000);
-            }
-        }
-        bar.inc((n % 1000) as u64);
+            bar.inc(1);
+        });
         cycles.extend(analyse(signal, &samples, dt));
         records.push(MotionRecord {
             signal: signal.clone(),
