@@ -22,7 +22,13 @@ use hisrig_model::his::{HisModel, HisParams};
 use hisrig_model::signals::{Excitation, Motion, SteppedSine};
 use hisrig_model::Strokes;
 
-const IGNORE: &str = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)";
+/// Every test here talks to its own `hisrig simdev` on the one interface; two at
+/// once would answer each other's controllers, so they take turns.
+static BUS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn bus() -> std::sync::MutexGuard<'static, ()> {
+    BUS.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 fn iface() -> String {
     std::env::var("HISRIG_VCAN").unwrap_or_else(|_| "vcan0".into())
@@ -200,7 +206,7 @@ fn stream(dev: &mut CanDevice<SocketCanTransport>, signal: &dyn Excitation) -> V
 #[test]
 #[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
 fn setpoints_stream_and_forces_match_the_his_model() {
-    let _ = IGNORE;
+    let _bus = bus();
     // Capture the whole exchange with candump while it runs (can-utils).
     let log = tempfile_dir().join(format!("hisrig-candump-{}.log", std::process::id()));
     let mut candump = Command::new("candump")
@@ -327,6 +333,7 @@ fn setpoints_stream_and_forces_match_the_his_model() {
 #[test]
 #[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
 fn the_device_watchdog_trips_when_setpoints_stop() {
+    let _bus = bus();
     let (_sim, mut dev) = enabled(None);
     // Heartbeats continue, setpoints stop: the 20 ms watchdog holds, ramps, faults.
     let m = wait_until(&mut dev, None, 5.0, |m| {
@@ -336,16 +343,23 @@ fn the_device_watchdog_trips_when_setpoints_stop() {
     })
     .expect("watchdog fault reported");
     assert!(m.status.unwrap().value.setpoint_age_ms >= 20);
+    // The watchdog fault clears only once setpoints flow again (its cause gone).
+    wait_until(&mut dev, Some(zero()), 0.2, |_| false);
     dev.command(CommandCode::ClearFault).unwrap();
-    wait_until(&mut dev, None, 5.0, |m| {
+    let cleared = wait_until(&mut dev, Some(zero()), 5.0, |m| {
         state(m) == Some(DeviceState::Disabled)
-    })
-    .expect("fault clears to Disabled");
+    });
+    assert!(
+        cleared.is_some(),
+        "fault did not clear to Disabled: last status {:?}",
+        dev.measurements().status
+    );
 }
 
 #[test]
 #[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
 fn estop_wins_and_latches() {
+    let _bus = bus();
     let (_sim, mut dev) = enabled(None);
     dev.command(CommandCode::EStop).unwrap();
     wait_until(&mut dev, Some(zero()), 2.0, |m| {
@@ -367,6 +381,7 @@ fn estop_wins_and_latches() {
 #[test]
 #[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
 fn injected_faults_are_detected_by_the_controller() {
+    let _bus = bus();
     let (_sim, mut dev) = enabled(None);
     let hold = Some(zero());
     let baseline = wait_until(&mut dev, hold, 1.0, |_| false).unwrap_or(*dev.measurements());
