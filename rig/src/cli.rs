@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-use crate::{can_cmd, model_sweep, simdev_cmd};
+use crate::{bench_cmd, can_cmd, model_sweep, simdev_cmd};
 
 /// Exit code for a run that completed.
 pub const EXIT_OK: u8 = 0;
@@ -31,6 +31,9 @@ enum Command {
     /// Facts about the rig's CAN message set.
     #[command(subcommand)]
     Can(CanCommand),
+    /// Benchmarks of the real-time parts.
+    #[command(subcommand)]
+    Bench(BenchCommand),
     /// Run the simulated HIS prototype (two servo-hydraulic actuators driving the
     /// HIS model, load cells, watchdog, fault injection) on a CAN interface, as a
     /// separate process that behaves like the physical rig.
@@ -42,6 +45,24 @@ enum Command {
         /// and a [his] table; missing keys take their defaults.
         #[arg(long, value_name = "FILE.toml")]
         config: Option<PathBuf>,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum BenchCommand {
+    /// Run the real-time loop against the in-process simulated device and print its
+    /// wake-up latency distribution, compute time and overruns (compare with
+    /// cyclictest run the same way: see the README).
+    Loop {
+        /// How long to run (s).
+        #[arg(long, default_value_t = 60.0, value_name = "S")]
+        duration_s: f64,
+        /// Loop rate (Hz).
+        #[arg(long, default_value_t = 1000.0, value_name = "HZ")]
+        rate_hz: f64,
+        /// CPU to pin the loop to [default: the last one].
+        #[arg(long, value_name = "N")]
+        cpu: Option<usize>,
     },
 }
 
@@ -204,6 +225,11 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             can_cmd::busload_command(rate_hz, bitrate)
         }
         Command::Can(CanCommand::Dbc) => can_cmd::dbc_command(),
+        Command::Bench(BenchCommand::Loop {
+            duration_s,
+            rate_hz,
+            cpu,
+        }) => bench_cmd::loop_command(duration_s, rate_hz, cpu),
         Command::Simdev { can, config } => simdev_cmd::command(&can, config.as_deref()),
         Command::Can(CanCommand::SimFault {
             can,

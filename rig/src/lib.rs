@@ -1,5 +1,6 @@
 //! hisrig rig library: commands, outputs and reports of the `hisrig` binary.
 
+pub mod bench_cmd;
 pub mod can_cmd;
 pub mod cli;
 pub mod model_sweep;

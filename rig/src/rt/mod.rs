@@ -1,5 +1,6 @@
 //! The real-time side of the rig: thread set-up (SCHED_FIFO, mlockall, pinning)
-//! and timing statistics. The loop itself arrives with the real-time loop issue.
+//! the fixed-rate loop with its timing statistics.
 
+pub mod cycle;
 pub mod sched;
 pub mod stats;
