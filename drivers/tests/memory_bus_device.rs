@@ -29,7 +29,7 @@ fn enable_stream_and_read_forces_over_the_memory_bus() {
         clock::sleep_until(t);
         let now = clock::now_s();
         let m = *dev.poll(now);
-        if ((now - start) * 1000.0) as u64 % 20 == 0 {
+        if (((now - start) * 1000.0) as u64).is_multiple_of(20) {
             dev.heartbeat(ControllerState::Running).unwrap();
         }
         let state = m.status.map(|s| s.value.state);

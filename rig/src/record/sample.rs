@@ -1,0 +1,256 @@
+//! The fixed-size, `Copy` records the real-time loop hands to the recorder: [`Sample`], [`Event`].
+
+use std::fmt;
+
+/// One control cycle, fixed size and `Copy`: everything the loop knows at the end of a tick.
+///
+/// Pairs are `[left, right]`. Quantities that are not known this cycle are `NaN`; they are
+/// recorded as JSON `null` (Foxglove shows a gap in a plot).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Sample {
+    /// Cycle number since the loop started (0, 1, 2, ...).
+    pub cycle: u64,
+    /// Loop time since start (monotonic clock), seconds.
+    pub t_s: f64,
+    /// Actuator positions the test program asked for, `[left, right]`, metres.
+    pub requested_m: [f64; 2],
+    /// Actuator positions the safety layer let through and sent, `[left, right]`, metres.
+    pub setpoint_m: [f64; 2],
+    /// Velocities of the sent setpoints, `[left, right]`, metres per second.
+    pub setpoint_velocity_m_s: [f64; 2],
+    /// Measured actuator positions, `[left, right]`, metres (`NaN` when no feedback yet).
+    pub measured_position_m: [f64; 2],
+    /// Measured actuator forces, `[left, right]`, newtons (`NaN` when no feedback yet).
+    pub measured_force_n: [f64; 2],
+    /// Age of the feedback used this cycle, `[left, right]`, seconds (`NaN` when none).
+    pub feedback_age_s: [f64; 2],
+    /// HIS pressures `[p_ul, p_ll, p_ur, p_lr, p_g1, p_g2]`, pascals (`NaN` when unknown).
+    pub pressures_pa: [f64; 6],
+    /// Controller run state (`hisrig_drivers::protocol::ControllerState` as a number).
+    pub run_state: u8,
+    /// Device state reported by the device (`hisrig_drivers::protocol::DeviceState`).
+    pub device_state: u8,
+    /// Device fault bits (`hisrig_drivers::protocol::DeviceFaults`).
+    pub device_faults: u16,
+    /// Motion of the present segment: 0 none, 1 roll, 2 heave.
+    pub motion: u8,
+    /// Index of the test program's present segment.
+    pub segment: u32,
+    /// Excitation frequency of the present segment, hertz (0 when none).
+    pub freq_hz: f64,
+    /// How late the loop woke up against its deadline this cycle, seconds.
+    pub wake_latency_s: f64,
+    /// Time the loop spent computing this cycle, seconds.
+    pub compute_s: f64,
+    /// Deadline overruns so far.
+    pub overruns: u64,
+    /// CAN frames accepted so far.
+    pub rx_accepted: u64,
+    /// CAN frames refused so far (CRC, alive counter, range).
+    pub rx_refused: u64,
+    /// CAN frames lost so far (gaps in the alive counter).
+    pub rx_lost: u64,
+    /// Sends refused because the transmit queue was full, so far.
+    pub tx_queue_full: u64,
+    /// Samples the recorder queue refused so far (the loop's copy of
+    /// [`RecorderProducer::dropped`](super::RecorderProducer::dropped)).
+    pub queue_full_drops: u64,
+}
+
+/// What an [`Event`] reports.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum EventKind {
+    /// Something worth noting, nothing wrong.
+    #[default]
+    Info = 0,
+    /// The run state or the device state changed.
+    StateChange = 1,
+    /// A safety limit clipped or refused what the program asked.
+    LimitApplied = 2,
+    /// Something unexpected that the run survives.
+    Warning = 3,
+    /// A fault was detected (device fault bit, watchdog, lost feedback, ...).
+    Fault = 4,
+    /// A safe stop started.
+    SafeStop = 5,
+}
+
+impl EventKind {
+    /// Every kind, in code order.
+    pub const ALL: [EventKind; 6] = [
+        EventKind::Info,
+        EventKind::StateChange,
+        EventKind::LimitApplied,
+        EventKind::Warning,
+        EventKind::Fault,
+        EventKind::SafeStop,
+    ];
+
+    /// The name recorded in `/safety/events` (`kind`).
+    pub fn name(self) -> &'static str {
+        match self {
+            EventKind::Info => "info",
+            EventKind::StateChange => "state_change",
+            EventKind::LimitApplied => "limit_applied",
+            EventKind::Warning => "warning",
+            EventKind::Fault => "fault",
+            EventKind::SafeStop => "safe_stop",
+        }
+    }
+
+    /// The number recorded in `/safety/events` (`kind_code`).
+    pub fn code(self) -> u8 {
+        self as u8
+    }
+}
+
+/// Capacity of a [`FixedText`], bytes.
+pub const FIXED_TEXT_CAPACITY: usize = 120;
+
+/// A short UTF-8 text stored inline (no heap): at most [`FIXED_TEXT_CAPACITY`] bytes, longer
+/// text is cut at a character boundary. Implements [`fmt::Write`], so `write!` fills it
+/// without allocating.
+#[derive(Clone, Copy)]
+pub struct FixedText {
+    bytes: [u8; FIXED_TEXT_CAPACITY],
+    len: u8,
+}
+
+impl FixedText {
+    /// An empty text.
+    pub const fn new() -> Self {
+        FixedText {
+            bytes: [0; FIXED_TEXT_CAPACITY],
+            len: 0,
+        }
+    }
+
+    /// `text`, cut to the capacity at a character boundary.
+    pub fn from_str_truncated(text: &str) -> Self {
+        let mut t = FixedText::new();
+        t.push_str_truncated(text);
+        t
+    }
+
+    /// Appends as much of `text` as fits (whole characters only); returns false when cut.
+    pub fn push_str_truncated(&mut self, text: &str) -> bool {
+        let len = self.len as usize;
+        let room = FIXED_TEXT_CAPACITY - len;
+        let mut take = text.len().min(room);
+        while !text.is_char_boundary(take) {
+            take -= 1;
+        }
+        self.bytes[len..len + take].copy_from_slice(&text.as_bytes()[..take]);
+        self.len = (len + take) as u8;
+        take == text.len()
+    }
+
+    /// The text.
+    pub fn as_str(&self) -> &str {
+        // Only whole characters of `&str`s are ever copied in.
+        std::str::from_utf8(&self.bytes[..self.len as usize]).unwrap_or("")
+    }
+
+    /// Length, bytes.
+    pub fn len(&self) -> usize {
+        self.len as usize
+    }
+
+    /// True when empty.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
+impl Default for FixedText {
+    fn default() -> Self {
+        FixedText::new()
+    }
+}
+
+impl fmt::Write for FixedText {
+    /// Never fails: text past the capacity is dropped.
+    fn write_str(&mut self, s: &str) -> fmt::Result {
+        self.push_str_truncated(s);
+        Ok(())
+    }
+}
+
+impl fmt::Debug for FixedText {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Debug::fmt(self.as_str(), f)
+    }
+}
+
+impl fmt::Display for FixedText {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl PartialEq for FixedText {
+    fn eq(&self, other: &Self) -> bool {
+        self.as_str() == other.as_str()
+    }
+}
+
+impl Eq for FixedText {}
+
+/// A safety or run event (rare). Fixed size and `Copy`, so the loop can push it without
+/// allocating: build it with [`Event::new`] or fill [`Event::text`] with `write!`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Event {
+    /// Loop time of the event, seconds (same clock as [`Sample::t_s`]).
+    pub t_s: f64,
+    /// Cycle the event happened in.
+    pub cycle: u64,
+    /// What happened.
+    pub kind: EventKind,
+    /// Human-readable description.
+    pub text: FixedText,
+}
+
+impl Event {
+    /// An event with `text` cut to [`FIXED_TEXT_CAPACITY`] bytes.
+    pub fn new(t_s: f64, cycle: u64, kind: EventKind, text: &str) -> Self {
+        Event {
+            t_s,
+            cycle,
+            kind,
+            text: FixedText::from_str_truncated(text),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::fmt::Write as _;
+
+    #[test]
+    fn fixed_text_cuts_at_a_character_boundary() {
+        let long = "é".repeat(100); // 200 bytes
+        let t = FixedText::from_str_truncated(&long);
+        assert_eq!(t.len(), 120);
+        assert_eq!(t.as_str(), "é".repeat(60));
+        let mut t = FixedText::from_str_truncated(&"a".repeat(119));
+        assert!(!t.push_str_truncated("é"));
+        assert_eq!(t.len(), 119);
+    }
+
+    #[test]
+    fn fixed_text_formats_without_allocating_api() {
+        let mut t = FixedText::new();
+        write!(t, "limit {:.3} m on {}", 0.0125, "left").unwrap();
+        assert_eq!(t.as_str(), "limit 0.013 m on left");
+        assert_eq!(format!("{t:?}"), "\"limit 0.013 m on left\"");
+    }
+
+    #[test]
+    fn event_kind_codes_follow_all() {
+        for (i, k) in EventKind::ALL.iter().enumerate() {
+            assert_eq!(k.code() as usize, i);
+        }
+    }
+}

@@ -1,0 +1,537 @@
+//! The recorded topics: their JSON Schemas (built from one field table per topic) and the
+//! JSON messages written for a [`Sample`] or an [`Event`].
+
+use hisrig_drivers::protocol::{ControllerState, DeviceFaults, DeviceState};
+use serde::ser::{SerializeSeq, Serializer};
+use serde::Serialize;
+use serde_json::{json, Map, Value};
+
+use super::sample::{Event, Sample};
+
+/// JSON type of a recorded field.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FieldType {
+    /// A float; `null` when the quantity is unknown (`NaN` in the [`Sample`]).
+    Number,
+    /// A non-negative integer.
+    Integer,
+    /// A string.
+    String,
+    /// An array of strings.
+    StringArray,
+}
+
+/// One field of a topic's messages.
+#[derive(Clone, Copy, Debug)]
+pub struct Field {
+    /// JSON key (with the unit as suffix where it has one).
+    pub name: &'static str,
+    /// JSON type.
+    pub ty: FieldType,
+    /// What it is (the schema's `description`).
+    pub description: &'static str,
+}
+
+/// One recorded topic.
+#[derive(Clone, Copy, Debug)]
+pub struct Topic {
+    /// MCAP topic name.
+    pub topic: &'static str,
+    /// MCAP schema name (also the JSON Schema `title`).
+    pub schema_name: &'static str,
+    /// What the topic holds.
+    pub description: &'static str,
+    /// Every field of its messages, in the order they are written.
+    pub fields: &'static [Field],
+}
+
+const fn f(name: &'static str, ty: FieldType, description: &'static str) -> Field {
+    Field {
+        name,
+        ty,
+        description,
+    }
+}
+
+use FieldType::{Integer as I, Number as N, String as S, StringArray as SA};
+
+const CYCLE: Field = f("cycle", I, "control cycle number since the loop started");
+const T_S: Field = f("t_s", N, "loop time since start (monotonic clock), s");
+
+/// `/rig/setpoint`.
+pub const SETPOINT: Topic = Topic {
+    topic: "/rig/setpoint",
+    schema_name: "hisrig.Setpoint",
+    description: "Actuator positions the program asked for and those the safety layer let through and sent",
+    fields: &[
+        CYCLE,
+        T_S,
+        f("requested_left_m", N, "left actuator position the test program asked for, m"),
+        f("requested_right_m", N, "right actuator position the test program asked for, m"),
+        f("setpoint_left_m", N, "left actuator position sent (after the safety layer), m"),
+        f("setpoint_right_m", N, "right actuator position sent (after the safety layer), m"),
+        f("setpoint_velocity_left_m_s", N, "velocity of the left setpoint sent, m/s"),
+        f("setpoint_velocity_right_m_s", N, "velocity of the right setpoint sent, m/s"),
+        f("limited_left_m", N, "setpoint_left_m - requested_left_m: what the safety layer took off, m"),
+        f("limited_right_m", N, "setpoint_right_m - requested_right_m: what the safety layer took off, m"),
+    ],
+};
+
+/// `/rig/measured`.
+pub const MEASURED: Topic = Topic {
+    topic: "/rig/measured",
+    schema_name: "hisrig.Measured",
+    description: "Actuator feedback: positions, forces, feedback ages (null when no feedback)",
+    fields: &[
+        CYCLE,
+        T_S,
+        f("position_left_m", N, "measured left actuator position, m"),
+        f("position_right_m", N, "measured right actuator position, m"),
+        f("force_left_n", N, "measured left actuator force, N"),
+        f("force_right_n", N, "measured right actuator force, N"),
+        f("feedback_age_left_s", N, "age of the left feedback used this cycle, s"),
+        f("feedback_age_right_s", N, "age of the right feedback used this cycle, s"),
+        f("tracking_error_left_m", N, "setpoint_left_m - position_left_m, m"),
+        f("tracking_error_right_m", N, "setpoint_right_m - position_right_m, m"),
+    ],
+};
+
+/// `/his/pressures`.
+pub const PRESSURES: Topic = Topic {
+    topic: "/his/pressures",
+    schema_name: "hisrig.HisPressures",
+    description: "HIS circuit pressures (null when unknown)",
+    fields: &[
+        CYCLE,
+        T_S,
+        f("p_ul_pa", N, "upper-left cylinder chamber pressure, Pa"),
+        f("p_ll_pa", N, "lower-left cylinder chamber pressure, Pa"),
+        f("p_ur_pa", N, "upper-right cylinder chamber pressure, Pa"),
+        f("p_lr_pa", N, "lower-right cylinder chamber pressure, Pa"),
+        f("p_g1_pa", N, "accumulator 1 gas pressure, Pa"),
+        f("p_g2_pa", N, "accumulator 2 gas pressure, Pa"),
+    ],
+};
+
+/// `/rig/state`.
+pub const STATE: Topic = Topic {
+    topic: "/rig/state",
+    schema_name: "hisrig.RigState",
+    description: "Run state, device state and fault bits (numbers and names), test program position",
+    fields: &[
+        CYCLE,
+        T_S,
+        f("run_state", I, "controller run state (0 idle, 1 armed, 2 running, 3 stopping, 4 fault, 5 estop)"),
+        f("run_state_name", S, "controller run state, name"),
+        f("device_state", I, "device state (0 disabled, 1 enabled, 2 fault, 3 estop)"),
+        f("device_state_name", S, "device state, name"),
+        f("device_faults", I, "device fault bits (STATUS.faults)"),
+        f("device_fault_names", SA, "names of the set device fault bits"),
+        f("motion", I, "motion of the present segment (0 none, 1 roll, 2 heave)"),
+        f("motion_name", S, "motion of the present segment, name"),
+        f("segment", I, "index of the test program's present segment"),
+        f("freq_hz", N, "excitation frequency of the present segment, Hz"),
+    ],
+};
+
+/// `/loop/timing`.
+pub const TIMING: Topic = Topic {
+    topic: "/loop/timing",
+    schema_name: "hisrig.LoopTiming",
+    description: "Real-time loop timing and communication counters (counters are totals so far)",
+    fields: &[
+        CYCLE,
+        T_S,
+        f("wake_latency_s", N, "how late the loop woke up against its deadline, s"),
+        f("compute_s", N, "time the loop spent computing this cycle, s"),
+        f("overruns", I, "deadline overruns so far"),
+        f("rx_accepted", I, "CAN frames accepted so far"),
+        f("rx_refused", I, "CAN frames refused so far (CRC, alive counter, range)"),
+        f("rx_lost", I, "CAN frames lost so far (alive-counter gaps)"),
+        f("tx_queue_full", I, "sends refused because the transmit queue was full, so far"),
+        f("queue_full_drops", I, "samples the recorder queue refused so far (loop's count)"),
+        f("recorder_backlog_samples", I, "samples waiting in the recorder queue when this one was written"),
+    ],
+};
+
+/// `/safety/events`.
+pub const EVENTS: Topic = Topic {
+    topic: "/safety/events",
+    schema_name: "hisrig.SafetyEvent",
+    description: "Safety and run events (state changes, faults, limits applied, safe stops)",
+    fields: &[
+        CYCLE,
+        T_S,
+        f("kind", S, "event kind: info, state_change, limit_applied, warning, fault, safe_stop"),
+        f("kind_code", I, "event kind as a number (0 info .. 5 safe_stop)"),
+        f("text", S, "description"),
+    ],
+};
+
+/// Every topic, in channel order (the five sample topics, then events).
+pub const TOPICS: [Topic; 6] = [SETPOINT, MEASURED, PRESSURES, STATE, TIMING, EVENTS];
+
+/// The five topics written once per [`Sample`], in write order.
+pub const SAMPLE_TOPICS: [Topic; 5] = [SETPOINT, MEASURED, PRESSURES, STATE, TIMING];
+
+impl Topic {
+    /// The topic's JSON Schema (draft 2020-12), encoding `jsonschema`.
+    pub fn json_schema(&self) -> Value {
+        let mut props = Map::new();
+        for field in self.fields {
+            let ty = match field.ty {
+                FieldType::Number => json!({"type": ["number", "null"]}),
+                FieldType::Integer => json!({"type": "integer", "minimum": 0}),
+                FieldType::String => json!({"type": "string"}),
+                FieldType::StringArray => json!({"type": "array", "items": {"type": "string"}}),
+            };
+            let mut prop = ty.as_object().cloned().unwrap_or_default();
+            prop.insert("description".into(), field.description.into());
+            props.insert(field.name.into(), Value::Object(prop));
+        }
+        let required: Vec<&str> = self.fields.iter().map(|f| f.name).collect();
+        json!({
+            "$schema": "https://json-schema.org/draft/2020-12/schema",
+            "title": self.schema_name,
+            "description": self.description,
+            "type": "object",
+            "properties": props,
+            "required": required,
+            "additionalProperties": false,
+        })
+    }
+}
+
+/// Name of a controller run state number.
+pub fn run_state_name(code: u8) -> &'static str {
+    const NAMES: [(ControllerState, &str); 6] = [
+        (ControllerState::Idle, "idle"),
+        (ControllerState::Armed, "armed"),
+        (ControllerState::Running, "running"),
+        (ControllerState::Stopping, "stopping"),
+        (ControllerState::Fault, "fault"),
+        (ControllerState::EStop, "estop"),
+    ];
+    NAMES
+        .iter()
+        .find(|(s, _)| *s as u8 == code)
+        .map_or("unknown", |(_, n)| n)
+}
+
+/// Name of a device state number.
+pub fn device_state_name(code: u8) -> &'static str {
+    const NAMES: [(DeviceState, &str); 4] = [
+        (DeviceState::Disabled, "disabled"),
+        (DeviceState::Enabled, "enabled"),
+        (DeviceState::Fault, "fault"),
+        (DeviceState::EStop, "estop"),
+    ];
+    NAMES
+        .iter()
+        .find(|(s, _)| *s as u8 == code)
+        .map_or("unknown", |(_, n)| n)
+}
+
+/// Name of a motion number.
+pub fn motion_name(code: u8) -> &'static str {
+    match code {
+        0 => "none",
+        1 => "roll",
+        2 => "heave",
+        _ => "unknown",
+    }
+}
+
+/// The set fault bits' names, serialized as an array without collecting.
+struct FaultNames(u16);
+
+impl Serialize for FaultNames {
+    fn serialize<Z: Serializer>(&self, serializer: Z) -> Result<Z::Ok, Z::Error> {
+        let faults = DeviceFaults(self.0);
+        let known: u16 = DeviceFaults::NAMES.iter().fold(0, |acc, (b, _)| acc | b);
+        let mut seq = serializer.serialize_seq(None)?;
+        for name in faults.names() {
+            seq.serialize_element(name)?;
+        }
+        for bit in 0..16 {
+            let mask = 1u16 << bit;
+            if self.0 & mask != 0 && known & mask == 0 {
+                seq.serialize_element(UNKNOWN_BITS[bit])?;
+            }
+        }
+        seq.end()
+    }
+}
+
+const UNKNOWN_BITS: [&str; 16] = [
+    "bit 0", "bit 1", "bit 2", "bit 3", "bit 4", "bit 5", "bit 6", "bit 7", "bit 8", "bit 9",
+    "bit 10", "bit 11", "bit 12", "bit 13", "bit 14", "bit 15",
+];
+
+#[derive(Serialize)]
+struct SetpointMsg {
+    cycle: u64,
+    t_s: f64,
+    requested_left_m: f64,
+    requested_right_m: f64,
+    setpoint_left_m: f64,
+    setpoint_right_m: f64,
+    setpoint_velocity_left_m_s: f64,
+    setpoint_velocity_right_m_s: f64,
+    limited_left_m: f64,
+    limited_right_m: f64,
+}
+
+#[derive(Serialize)]
+struct MeasuredMsg {
+    cycle: u64,
+    t_s: f64,
+    position_left_m: f64,
+    position_right_m: f64,
+    force_left_n: f64,
+    force_right_n: f64,
+    feedback_age_left_s: f64,
+    feedback_age_right_s: f64,
+    tracking_error_left_m: f64,
+    tracking_error_right_m: f64,
+}
+
+#[derive(Serialize)]
+struct PressuresMsg {
+    cycle: u64,
+    t_s: f64,
+    p_ul_pa: f64,
+    p_ll_pa: f64,
+    p_ur_pa: f64,
+    p_lr_pa: f64,
+    p_g1_pa: f64,
+    p_g2_pa: f64,
+}
+
+#[derive(Serialize)]
+struct StateMsg {
+    cycle: u64,
+    t_s: f64,
+    run_state: u8,
+    run_state_name: &'static str,
+    device_state: u8,
+    device_state_name: &'static str,
+    device_faults: u16,
+    device_fault_names: FaultNames,
+    motion: u8,
+    motion_name: &'static str,
+    segment: u32,
+    freq_hz: f64,
+}
+
+#[derive(Serialize)]
+struct TimingMsg {
+    cycle: u64,
+    t_s: f64,
+    wake_latency_s: f64,
+    compute_s: f64,
+    overruns: u64,
+    rx_accepted: u64,
+    rx_refused: u64,
+    rx_lost: u64,
+    tx_queue_full: u64,
+    queue_full_drops: u64,
+    recorder_backlog_samples: u64,
+}
+
+#[derive(Serialize)]
+struct EventMsg<'a> {
+    cycle: u64,
+    t_s: f64,
+    kind: &'static str,
+    kind_code: u8,
+    text: &'a str,
+}
+
+/// Writes the JSON message of `SAMPLE_TOPICS[index]` for `s` into `out` (cleared first).
+/// `backlog` is the number of samples still waiting in the queue. Non-finite floats are
+/// written as `null`.
+pub fn sample_json(index: usize, s: &Sample, backlog: u64, out: &mut Vec<u8>) {
+    out.clear();
+    let r = match index {
+        0 => serde_json::to_writer(
+            &mut *out,
+            &SetpointMsg {
+                cycle: s.cycle,
+                t_s: s.t_s,
+                requested_left_m: s.requested_m[0],
+                requested_right_m: s.requested_m[1],
+                setpoint_left_m: s.setpoint_m[0],
+                setpoint_right_m: s.setpoint_m[1],
+                setpoint_velocity_left_m_s: s.setpoint_velocity_m_s[0],
+                setpoint_velocity_right_m_s: s.setpoint_velocity_m_s[1],
+                limited_left_m: s.setpoint_m[0] - s.requested_m[0],
+                limited_right_m: s.setpoint_m[1] - s.requested_m[1],
+            },
+        ),
+        1 => serde_json::to_writer(
+            &mut *out,
+            &MeasuredMsg {
+                cycle: s.cycle,
+                t_s: s.t_s,
+                position_left_m: s.measured_position_m[0],
+                position_right_m: s.measured_position_m[1],
+                force_left_n: s.measured_force_n[0],
+                force_right_n: s.measured_force_n[1],
+                feedback_age_left_s: s.feedback_age_s[0],
+                feedback_age_right_s: s.feedback_age_s[1],
+                tracking_error_left_m: s.setpoint_m[0] - s.measured_position_m[0],
+                tracking_error_right_m: s.setpoint_m[1] - s.measured_position_m[1],
+            },
+        ),
+        2 => serde_json::to_writer(
+            &mut *out,
+            &PressuresMsg {
+                cycle: s.cycle,
+                t_s: s.t_s,
+                p_ul_pa: s.pressures_pa[0],
+                p_ll_pa: s.pressures_pa[1],
+                p_ur_pa: s.pressures_pa[2],
+                p_lr_pa: s.pressures_pa[3],
+                p_g1_pa: s.pressures_pa[4],
+                p_g2_pa: s.pressures_pa[5],
+            },
+        ),
+        3 => serde_json::to_writer(
+            &mut *out,
+            &StateMsg {
+                cycle: s.cycle,
+                t_s: s.t_s,
+                run_state: s.run_state,
+                run_state_name: run_state_name(s.run_state),
+                device_state: s.device_state,
+                device_state_name: device_state_name(s.device_state),
+                device_faults: s.device_faults,
+                device_fault_names: FaultNames(s.device_faults),
+                motion: s.motion,
+                motion_name: motion_name(s.motion),
+                segment: s.segment,
+                freq_hz: s.freq_hz,
+            },
+        ),
+        _ => serde_json::to_writer(
+            &mut *out,
+            &TimingMsg {
+                cycle: s.cycle,
+                t_s: s.t_s,
+                wake_latency_s: s.wake_latency_s,
+                compute_s: s.compute_s,
+                overruns: s.overruns,
+                rx_accepted: s.rx_accepted,
+                rx_refused: s.rx_refused,
+                rx_lost: s.rx_lost,
+                tx_queue_full: s.tx_queue_full,
+                queue_full_drops: s.queue_full_drops,
+                recorder_backlog_samples: backlog,
+            },
+        ),
+    };
+    // Serializing these plain structs into a Vec cannot fail.
+    debug_assert!(r.is_ok());
+}
+
+/// Writes the `/safety/events` JSON message of `e` into `out` (cleared first).
+pub fn event_json(e: &Event, out: &mut Vec<u8>) {
+    out.clear();
+    let r = serde_json::to_writer(
+        &mut *out,
+        &EventMsg {
+            cycle: e.cycle,
+            t_s: e.t_s,
+            kind: e.kind.name(),
+            kind_code: e.kind.code(),
+            text: e.text.as_str(),
+        },
+    );
+    debug_assert!(r.is_ok());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::sample::EventKind;
+
+    fn keys(json: &[u8]) -> Vec<String> {
+        let v: Value = serde_json::from_slice(json).unwrap();
+        v.as_object().unwrap().keys().cloned().collect()
+    }
+
+    fn check_types(topic: &Topic, json: &[u8]) {
+        let v: Value = serde_json::from_slice(json).unwrap();
+        for field in topic.fields {
+            let x = &v[field.name];
+            let ok = match field.ty {
+                FieldType::Number => x.is_number() || x.is_null(),
+                FieldType::Integer => x.is_u64(),
+                FieldType::String => x.is_string(),
+                FieldType::StringArray => x
+                    .as_array()
+                    .is_some_and(|a| a.iter().all(|s| s.is_string())),
+            };
+            assert!(ok, "{} {}: {x}", topic.topic, field.name);
+        }
+    }
+
+    #[test]
+    fn messages_hold_exactly_the_schema_fields() {
+        let s = Sample {
+            cycle: 7,
+            t_s: 0.007,
+            device_faults: DeviceFaults::ESTOP | (1 << 15),
+            measured_position_m: [f64::NAN, 0.01],
+            ..Sample::default()
+        };
+        let mut buf = Vec::new();
+        for (i, topic) in SAMPLE_TOPICS.iter().enumerate() {
+            sample_json(i, &s, 3, &mut buf);
+            let mut want: Vec<String> = topic.fields.iter().map(|f| f.name.to_string()).collect();
+            let mut got = keys(&buf);
+            want.sort();
+            got.sort();
+            assert_eq!(got, want, "{}", topic.topic);
+            check_types(topic, &buf);
+            let schema = topic.json_schema();
+            assert_eq!(schema["properties"].as_object().unwrap().len(), topic.fields.len());
+        }
+        let e = Event::new(1.5, 1500, EventKind::Fault, "watchdog");
+        event_json(&e, &mut buf);
+        let mut got = keys(&buf);
+        got.sort();
+        let mut want: Vec<String> = EVENTS.fields.iter().map(|f| f.name.to_string()).collect();
+        want.sort();
+        assert_eq!(got, want);
+        check_types(&EVENTS, &buf);
+    }
+
+    #[test]
+    fn nan_is_null_and_names_are_given() {
+        let s = Sample {
+            measured_position_m: [f64::NAN, 0.25],
+            run_state: 2,
+            device_state: 3,
+            device_faults: DeviceFaults::ESTOP | DeviceFaults::WATCHDOG | (1 << 12),
+            motion: 1,
+            ..Sample::default()
+        };
+        let mut buf = Vec::new();
+        sample_json(1, &s, 0, &mut buf);
+        let v: Value = serde_json::from_slice(&buf).unwrap();
+        assert!(v["position_left_m"].is_null());
+        assert_eq!(v["position_right_m"], 0.25);
+        sample_json(3, &s, 0, &mut buf);
+        let v: Value = serde_json::from_slice(&buf).unwrap();
+        assert_eq!(v["run_state_name"], "running");
+        assert_eq!(v["device_state_name"], "estop");
+        assert_eq!(v["motion_name"], "roll");
+        assert_eq!(
+            v["device_fault_names"],
+            json!(["setpoint watchdog", "e-stop", "bit 12"])
+        );
+        assert_eq!(run_state_name(99), "unknown");
+    }
+}
