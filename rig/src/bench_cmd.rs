@@ -34,7 +34,9 @@ impl Task for HoldZero {
         let _ = self
             .device
             .send_setpoints(&[ActuatorSetpoint::default(); 2]);
-        if t.cycle.is_multiple_of(((self.rate_hz * 0.02) as u64).max(1)) {
+        if t.cycle
+            .is_multiple_of(((self.rate_hz * 0.02) as u64).max(1))
+        {
             let _ = self.device.heartbeat(ControllerState::Idle);
         }
         if t.cycle + 1 >= self.end_cycle {
