@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-use crate::{bench_cmd, can_cmd, model_sweep, simdev_cmd};
+use crate::{bench_cmd, can_cmd, model_sweep, simdev_cmd, sweep};
 
 /// Exit code for a run that completed.
 pub const EXIT_OK: u8 = 0;
@@ -25,6 +25,12 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The main job: a roll and heave characterisation sweep of an HIS prototype
+    /// through the real-time loop and the safety layer, on the in-process simulated
+    /// device (default) or a rig over CAN; recorded to MCAP. Exit codes: 0 completed,
+    /// 1 error, 2 bad input (nothing moved), 3 interrupted (safe stop done), 4 fault,
+    /// 5 e-stop, 6 pre-run checks failed (nothing moved).
+    Sweep(SweepCliArgs),
     /// Work with the numerical HIS model (no rig, no hardware).
     #[command(subcommand)]
     Model(ModelCommand),
@@ -171,6 +177,44 @@ pub struct SweepArgs {
     pub out: Option<PathBuf>,
 }
 
+/// Arguments of `hisrig sweep`; each overrides the rig config.
+#[derive(Debug, Clone, Args)]
+#[command(allow_negative_numbers = true)]
+pub struct SweepCliArgs {
+    /// Rig config (TOML: [rig], [sweep], [safety], [simdev], [his]) [default: built-in defaults].
+    #[arg(long, value_name = "RIG.toml")]
+    pub config: Option<PathBuf>,
+    /// sim (in-process simulated device) or can:IFACE (e.g. can:vcan0).
+    #[arg(long, value_name = "sim|can:IFACE")]
+    pub device: Option<String>,
+    /// roll, heave or both [default: both].
+    #[arg(long, value_name = "roll|heave|both")]
+    pub motion: Option<String>,
+    /// Stroke amplitude (mm, peak) [default: 2].
+    #[arg(long, value_name = "MM")]
+    pub amplitude_mm: Option<f64>,
+    /// Stepped-sine frequencies, comma-separated (Hz) [default: 0.5,1,2,4,8].
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "LIST",
+        conflicts_with = "chirp"
+    )]
+    pub freqs: Option<Vec<f64>>,
+    /// A logarithmic chirp instead: F0:F1:DURATION (Hz, Hz, s).
+    #[arg(long, value_name = "F0:F1:DURATION")]
+    pub chirp: Option<String>,
+    /// Full-amplitude cycles per frequency [default: 5].
+    #[arg(long, value_name = "N")]
+    pub cycles: Option<u32>,
+    /// Loop rate (Hz) [default: 1000].
+    #[arg(long, value_name = "HZ")]
+    pub rate_hz: Option<f64>,
+    /// Run folder to create (must not exist or be empty) [default: runs/sweep-<time>].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
 /// A failure with the exit code it maps to.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
@@ -180,6 +224,9 @@ pub enum CliError {
     /// The run failed (exit code 1).
     #[error(transparent)]
     Failed(#[from] anyhow::Error),
+    /// The run ended in a way with its own exit code.
+    #[error("{1}")]
+    Exit(u8, String),
 }
 
 impl CliError {
@@ -188,6 +235,7 @@ impl CliError {
         match self {
             CliError::Usage(_) => EXIT_USAGE,
             CliError::Failed(_) => EXIT_FAILED,
+            CliError::Exit(code, _) => *code,
         }
     }
 }
@@ -220,6 +268,7 @@ fn init_logging() {
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
+        Command::Sweep(args) => sweep::command(&args),
         Command::Model(ModelCommand::Sweep(args)) => model_sweep::command(&args),
         Command::Can(CanCommand::Busload { rate_hz, bitrate }) => {
             can_cmd::busload_command(rate_hz, bitrate)

@@ -5,6 +5,8 @@ pub mod can_cmd;
 pub mod cli;
 pub mod model_sweep;
 pub mod plot;
+pub mod record;
 pub mod rt;
 pub mod run_dir;
 pub mod simdev_cmd;
+pub mod sweep;

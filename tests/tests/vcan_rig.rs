@@ -147,7 +147,8 @@ fn enabled(config: Option<&str>) -> (Simdev, CanDevice<SocketCanTransport>) {
 /// One recorded control cycle.
 #[derive(Clone, Copy)]
 struct Sample {
-    t_s: f64,
+    /// Kernel receive time of the left feedback frame (s since the epoch).
+    rx_s: f64,
     setpoint: Strokes,
     position_m: [f64; 2],
     force_n: [f64; 2],
@@ -191,8 +192,12 @@ fn stream(dev: &mut CanDevice<SocketCanTransport>, signal: &dyn Excitation) -> V
                 l.value.force_n,
                 r.value.force_n,
             ) {
+                let rx_s = l
+                    .timestamp
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0.0, |d| d.as_secs_f64());
                 out.push(Sample {
-                    t_s: t,
+                    rx_s,
                     setpoint: s,
                     position_m: [pl, pr],
                     force_n: [fl, fr],
@@ -246,29 +251,25 @@ fn setpoints_stream_and_forces_match_the_his_model() {
     let mid = &samples[samples.len() / 2];
     assert!(mid.position_m[0] * mid.position_m[1] <= 0.0);
 
-    // Forces: an HIS model driven by the measured positions gives the same peak
-    // force (the load cells add noise and a 100 Hz filter).
-    let mut model = HisModel::new(&HisParams::default()).unwrap();
-    let mut peak_model: f64 = 0.0;
-    let mut peak_measured: f64 = 0.0;
-    for w in samples.windows(2) {
-        let dt = w[1].t_s - w[0].t_s;
-        if dt <= 0.0 {
-            continue;
+    // Forces: the HIS model driven by the commanded motion gives the same peak
+    // force as the prototype's load cells. At 1 Hz the 40 Hz servo passes the
+    // amplitude unchanged and the unit is mostly elastic, so the 5 ms delay and the
+    // 100 Hz load-cell filter change the peak by well under the tolerance. (The
+    // guest delivers frames in bursts, so velocities rebuilt from received
+    // positions would be noise: the commanded signal is the clean input.)
+    let mut frames: Vec<(f64, f64)> = Vec::new();
+    for s in &samples {
+        if frames.last().is_none_or(|f| s.rx_s > f.0) {
+            frames.push((s.rx_s, s.force_n[0]));
         }
-        let v = |i: usize| (w[1].position_m[i] - w[0].position_m[i]) / dt;
-        let out = model.step(
-            Strokes {
-                z_l_m: w[1].position_m[0],
-                z_r_m: w[1].position_m[1],
-                v_l_m_s: v(0),
-                v_r_m_s: v(1),
-            },
-            dt,
-        );
-        peak_model = peak_model.max(out.f_l_n.abs());
-        peak_measured = peak_measured.max(w[1].force_n[0].abs());
     }
+    let mut model = HisModel::new(&HisParams::default()).unwrap();
+    let peak_model = model
+        .run(&signal, 1000.0)
+        .iter()
+        .map(|r| r.output.f_l_n.abs())
+        .fold(0.0, f64::max);
+    let peak_measured = frames.iter().map(|f| f.1.abs()).fold(0.0, f64::max);
     assert!(
         peak_model > 2000.0,
         "roll at 2 mm should load the unit: model peak {peak_model} N"

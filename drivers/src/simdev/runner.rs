@@ -96,14 +96,41 @@ pub struct RunningDevice {
 impl RunningDevice {
     /// Starts `device` on a thread of its own, talking on `transport`.
     pub fn spawn<T: Transport + 'static>(
+        device: SimDevice,
+        transport: T,
+    ) -> std::io::Result<RunningDevice> {
+        Self::spawn_pinned(device, transport, None, None)
+    }
+
+    /// As `spawn`, with the thread at SCHED_FIFO `priority` and pinned to `cpu`,
+    /// each when the OS allows it (otherwise normal priority, any CPU). A physical
+    /// drive does not stall because the PC does; given a priority above the control
+    /// loop's on the loop's CPU, the simulation catches up first after any stall of
+    /// the machine, so the loop never sees it as a silent device.
+    pub fn spawn_pinned<T: Transport + 'static>(
         mut device: SimDevice,
         mut transport: T,
+        priority: Option<i32>,
+        cpu: Option<usize>,
     ) -> std::io::Result<RunningDevice> {
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         let join = std::thread::Builder::new()
             .name("simdev".into())
             .spawn(move || {
+                if let Some(p) = priority {
+                    let param = libc::sched_param { sched_priority: p };
+                    // SAFETY: plain data; 0 = this thread. Failure keeps normal priority.
+                    unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+                }
+                if let Some(c) = cpu {
+                    // SAFETY: cpu_set_t is plain data; 0 = this thread. Failure keeps any CPU.
+                    unsafe {
+                        let mut set: libc::cpu_set_t = std::mem::zeroed();
+                        libc::CPU_SET(c, &mut set);
+                        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
+                    }
+                }
                 let r = run(&mut device, &mut transport, &flag);
                 (device, r)
             })?;

@@ -5,7 +5,7 @@ use std::fmt;
 /// One control cycle, fixed size and `Copy`: everything the loop knows at the end of a tick.
 ///
 /// Pairs are `[left, right]`. Quantities that are not known this cycle are `NaN`; they are
-/// recorded as JSON `null` (Foxglove shows a gap in a plot).
+/// left out of the recorded JSON message (Foxglove shows a gap in a plot).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Sample {
     /// Cycle number since the loop started (0, 1, 2, ...).
@@ -24,7 +24,8 @@ pub struct Sample {
     pub measured_force_n: [f64; 2],
     /// Age of the feedback used this cycle, `[left, right]`, seconds (`NaN` when none).
     pub feedback_age_s: [f64; 2],
-    /// HIS pressures `[p_ul, p_ll, p_ur, p_lr, p_g1, p_g2]`, pascals (`NaN` when unknown).
+    /// HIS pressures `[p_ul, p_ll, p_ur, p_lr, p_g1, p_g2]` (the order of
+    /// `hisrig_model::his::Pressures`), pascals absolute (`NaN` when unknown).
     pub pressures_pa: [f64; 6],
     /// Controller run state (`hisrig_drivers::protocol::ControllerState` as a number).
     pub run_state: u8,
@@ -55,6 +56,23 @@ pub struct Sample {
     /// Samples the recorder queue refused so far (the loop's copy of
     /// [`RecorderProducer::dropped`](super::RecorderProducer::dropped)).
     pub queue_full_drops: u64,
+}
+
+impl Sample {
+    /// A sample of `cycle` at loop time `t_s` (s) with every measured quantity unknown
+    /// (`NaN`: feedback, feedback ages, pressures) and everything else zero: what the loop
+    /// fills in before it knows more.
+    pub fn unknown(cycle: u64, t_s: f64) -> Self {
+        Sample {
+            cycle,
+            t_s,
+            measured_position_m: [f64::NAN; 2],
+            measured_force_n: [f64::NAN; 2],
+            feedback_age_s: [f64::NAN; 2],
+            pressures_pa: [f64::NAN; 6],
+            ..Sample::default()
+        }
+    }
 }
 
 /// What an [`Event`] reports.
@@ -242,9 +260,19 @@ mod tests {
     #[test]
     fn fixed_text_formats_without_allocating_api() {
         let mut t = FixedText::new();
-        write!(t, "limit {:.3} m on {}", 0.0125, "left").unwrap();
+        let side = "left";
+        write!(t, "limit {:.3} m on {side}", 0.0125).unwrap();
         assert_eq!(t.as_str(), "limit 0.013 m on left");
         assert_eq!(format!("{t:?}"), "\"limit 0.013 m on left\"");
+    }
+
+    #[test]
+    fn unknown_sample_has_nan_measurements_only() {
+        let s = Sample::unknown(5, 0.005);
+        assert_eq!((s.cycle, s.t_s), (5, 0.005));
+        assert!(s.measured_position_m.iter().all(|x| x.is_nan()));
+        assert!(s.pressures_pa.iter().all(|x| x.is_nan()));
+        assert_eq!(s.setpoint_m, [0.0; 2]);
     }
 
     #[test]

@@ -2,16 +2,17 @@
 //! JSON messages written for a [`Sample`] or an [`Event`].
 
 use hisrig_drivers::protocol::{ControllerState, DeviceFaults, DeviceState};
-use serde::ser::{SerializeSeq, Serializer};
+use serde::ser::{SerializeMap, SerializeSeq, Serializer};
 use serde::Serialize;
-use serde_json::{json, Map, Value};
+use serde_json::{json, Value};
 
 use super::sample::{Event, Sample};
 
 /// JSON type of a recorded field.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FieldType {
-    /// A float; `null` when the quantity is unknown (`NaN` in the [`Sample`]).
+    /// A float; left out of the message when unknown (`NaN` in the [`Sample`]), so not
+    /// `required` in the schema.
     Number,
     /// A non-negative integer.
     Integer,
@@ -59,10 +60,11 @@ const CYCLE: Field = f("cycle", I, "control cycle number since the loop started"
 const T_S: Field = f("t_s", N, "loop time since start (monotonic clock), s");
 
 /// `/rig/setpoint`.
+#[rustfmt::skip]
 pub const SETPOINT: Topic = Topic {
     topic: "/rig/setpoint",
     schema_name: "hisrig.Setpoint",
-    description: "Actuator positions the program asked for and those the safety layer let through and sent",
+    description: "Actuator positions asked for, and those the safety layer let through and sent",
     fields: &[
         CYCLE,
         T_S,
@@ -72,16 +74,17 @@ pub const SETPOINT: Topic = Topic {
         f("setpoint_right_m", N, "right actuator position sent (after the safety layer), m"),
         f("setpoint_velocity_left_m_s", N, "velocity of the left setpoint sent, m/s"),
         f("setpoint_velocity_right_m_s", N, "velocity of the right setpoint sent, m/s"),
-        f("limited_left_m", N, "setpoint_left_m - requested_left_m: what the safety layer took off, m"),
-        f("limited_right_m", N, "setpoint_right_m - requested_right_m: what the safety layer took off, m"),
+        f("limited_left_m", N, "setpoint_left_m - requested_left_m (safety layer), m"),
+        f("limited_right_m", N, "setpoint_right_m - requested_right_m (safety layer), m"),
     ],
 };
 
 /// `/rig/measured`.
+#[rustfmt::skip]
 pub const MEASURED: Topic = Topic {
     topic: "/rig/measured",
     schema_name: "hisrig.Measured",
-    description: "Actuator feedback: positions, forces, feedback ages (null when no feedback)",
+    description: "Actuator feedback: positions, forces, feedback ages (left out when no feedback)",
     fields: &[
         CYCLE,
         T_S,
@@ -97,31 +100,33 @@ pub const MEASURED: Topic = Topic {
 };
 
 /// `/his/pressures`.
+#[rustfmt::skip]
 pub const PRESSURES: Topic = Topic {
     topic: "/his/pressures",
     schema_name: "hisrig.HisPressures",
-    description: "HIS circuit pressures (null when unknown)",
+    description: "HIS pressures, absolute, as hisrig_model::his::Pressures (left out when unknown)",
     fields: &[
         CYCLE,
         T_S,
-        f("p_ul_pa", N, "upper-left cylinder chamber pressure, Pa"),
-        f("p_ll_pa", N, "lower-left cylinder chamber pressure, Pa"),
-        f("p_ur_pa", N, "upper-right cylinder chamber pressure, Pa"),
-        f("p_lr_pa", N, "lower-right cylinder chamber pressure, Pa"),
-        f("p_g1_pa", N, "accumulator 1 gas pressure, Pa"),
-        f("p_g2_pa", N, "accumulator 2 gas pressure, Pa"),
+        f("p_ul_pa", N, "upper-left chamber pressure p1 (line 1), Pa absolute"),
+        f("p_ll_pa", N, "lower-left chamber pressure p2 (line 2), Pa absolute"),
+        f("p_ur_pa", N, "upper-right chamber pressure p3 (line 2), Pa absolute"),
+        f("p_lr_pa", N, "lower-right chamber pressure p4 (line 1), Pa absolute"),
+        f("p_g1_pa", N, "gas pressure of accumulator 1 (line 1), Pa absolute"),
+        f("p_g2_pa", N, "gas pressure of accumulator 2 (line 2), Pa absolute"),
     ],
 };
 
 /// `/rig/state`.
+#[rustfmt::skip]
 pub const STATE: Topic = Topic {
     topic: "/rig/state",
     schema_name: "hisrig.RigState",
-    description: "Run state, device state and fault bits (numbers and names), test program position",
+    description: "Run state, device state and fault bits (numbers and names), program position",
     fields: &[
         CYCLE,
         T_S,
-        f("run_state", I, "controller run state (0 idle, 1 armed, 2 running, 3 stopping, 4 fault, 5 estop)"),
+        f("run_state", I, "run state (0 idle, 1 armed, 2 running, 3 stopping, 4 fault, 5 estop)"),
         f("run_state_name", S, "controller run state, name"),
         f("device_state", I, "device state (0 disabled, 1 enabled, 2 fault, 3 estop)"),
         f("device_state_name", S, "device state, name"),
@@ -135,6 +140,7 @@ pub const STATE: Topic = Topic {
 };
 
 /// `/loop/timing`.
+#[rustfmt::skip]
 pub const TIMING: Topic = Topic {
     topic: "/loop/timing",
     schema_name: "hisrig.LoopTiming",
@@ -150,11 +156,12 @@ pub const TIMING: Topic = Topic {
         f("rx_lost", I, "CAN frames lost so far (alive-counter gaps)"),
         f("tx_queue_full", I, "sends refused because the transmit queue was full, so far"),
         f("queue_full_drops", I, "samples the recorder queue refused so far (loop's count)"),
-        f("recorder_backlog_samples", I, "samples waiting in the recorder queue when this one was written"),
+        f("recorder_backlog_samples", I, "samples queued behind this one when it was written"),
     ],
 };
 
 /// `/safety/events`.
+#[rustfmt::skip]
 pub const EVENTS: Topic = Topic {
     topic: "/safety/events",
     schema_name: "hisrig.SafetyEvent",
@@ -175,30 +182,76 @@ pub const TOPICS: [Topic; 6] = [SETPOINT, MEASURED, PRESSURES, STATE, TIMING, EV
 pub const SAMPLE_TOPICS: [Topic; 5] = [SETPOINT, MEASURED, PRESSURES, STATE, TIMING];
 
 impl Topic {
-    /// The topic's JSON Schema (draft 2020-12), encoding `jsonschema`.
+    /// The topic's JSON Schema (draft 2020-12, schema encoding `jsonschema`) as written
+    /// to the file: properties in field order, so Foxglove lists them in that order.
+    pub fn json_schema_bytes(&self) -> Vec<u8> {
+        serde_json::to_vec(&SchemaDoc(self)).expect("a schema always serializes")
+    }
+
+    /// The topic's JSON Schema, parsed.
     pub fn json_schema(&self) -> Value {
-        let mut props = Map::new();
-        for field in self.fields {
-            let ty = match field.ty {
-                FieldType::Number => json!({"type": ["number", "null"]}),
-                FieldType::Integer => json!({"type": "integer", "minimum": 0}),
-                FieldType::String => json!({"type": "string"}),
-                FieldType::StringArray => json!({"type": "array", "items": {"type": "string"}}),
-            };
-            let mut prop = ty.as_object().cloned().unwrap_or_default();
-            prop.insert("description".into(), field.description.into());
-            props.insert(field.name.into(), Value::Object(prop));
+        serde_json::from_slice(&self.json_schema_bytes()).expect("the schema is JSON")
+    }
+}
+
+/// A [`Topic`]'s JSON Schema document.
+struct SchemaDoc<'a>(&'a Topic);
+
+impl Serialize for SchemaDoc<'_> {
+    fn serialize<Z: Serializer>(&self, serializer: Z) -> Result<Z::Ok, Z::Error> {
+        let t = self.0;
+        // Numbers may be left out (unknown); everything else is always there.
+        let required: Vec<&str> = t
+            .fields
+            .iter()
+            .filter(|f| f.ty != FieldType::Number)
+            .map(|f| f.name)
+            .collect();
+        let mut map = serializer.serialize_map(Some(7))?;
+        map.serialize_entry("$schema", "https://json-schema.org/draft/2020-12/schema")?;
+        map.serialize_entry("title", t.schema_name)?;
+        map.serialize_entry("description", t.description)?;
+        map.serialize_entry("type", "object")?;
+        map.serialize_entry("properties", &Properties(t.fields))?;
+        map.serialize_entry("required", &required)?;
+        map.serialize_entry("additionalProperties", &false)?;
+        map.end()
+    }
+}
+
+/// The `properties` of a schema, in field order.
+struct Properties(&'static [Field]);
+
+impl Serialize for Properties {
+    fn serialize<Z: Serializer>(&self, serializer: Z) -> Result<Z::Ok, Z::Error> {
+        let mut map = serializer.serialize_map(Some(self.0.len()))?;
+        for field in self.0 {
+            map.serialize_entry(field.name, &Property(field))?;
         }
-        let required: Vec<&str> = self.fields.iter().map(|f| f.name).collect();
-        json!({
-            "$schema": "https://json-schema.org/draft/2020-12/schema",
-            "title": self.schema_name,
-            "description": self.description,
-            "type": "object",
-            "properties": props,
-            "required": required,
-            "additionalProperties": false,
-        })
+        map.end()
+    }
+}
+
+/// One property: one type per field (Foxglove's JSON Schema parser takes no type lists).
+struct Property(&'static Field);
+
+impl Serialize for Property {
+    fn serialize<Z: Serializer>(&self, serializer: Z) -> Result<Z::Ok, Z::Error> {
+        let mut map = serializer.serialize_map(None)?;
+        match self.0.ty {
+            FieldType::Number => map.serialize_entry("type", "number")?,
+            FieldType::Integer => {
+                map.serialize_entry("type", "integer")?;
+                map.serialize_entry("minimum", &0)?;
+            }
+            FieldType::String => map.serialize_entry("type", "string")?,
+            FieldType::StringArray => {
+                map.serialize_entry("type", "array")?;
+                map.serialize_entry("items", &json!({"type": "string"}))?;
+            }
+        }
+        map.serialize_entry("description", self.0.description)?;
+        map.end()
     }
 }
 
@@ -253,10 +306,10 @@ impl Serialize for FaultNames {
         for name in faults.names() {
             seq.serialize_element(name)?;
         }
-        for bit in 0..16 {
+        for (bit, name) in UNKNOWN_BITS.iter().enumerate() {
             let mask = 1u16 << bit;
             if self.0 & mask != 0 && known & mask == 0 {
-                seq.serialize_element(UNKNOWN_BITS[bit])?;
+                seq.serialize_element(name)?;
             }
         }
         seq.end()
@@ -268,49 +321,81 @@ const UNKNOWN_BITS: [&str; 16] = [
     "bit 10", "bit 11", "bit 12", "bit 13", "bit 14", "bit 15",
 ];
 
+/// Unknown (`NaN`) and infinite values are left out of the message: JSON has no NaN, and
+/// Foxglove's JSON Schema support takes one type per field (no `["number", "null"]`).
+fn not_finite(x: &f64) -> bool {
+    !x.is_finite()
+}
+
 #[derive(Serialize)]
 struct SetpointMsg {
     cycle: u64,
+    #[serde(skip_serializing_if = "not_finite")]
     t_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     requested_left_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     requested_right_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     setpoint_left_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     setpoint_right_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     setpoint_velocity_left_m_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     setpoint_velocity_right_m_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     limited_left_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     limited_right_m: f64,
 }
 
 #[derive(Serialize)]
 struct MeasuredMsg {
     cycle: u64,
+    #[serde(skip_serializing_if = "not_finite")]
     t_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     position_left_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     position_right_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     force_left_n: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     force_right_n: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     feedback_age_left_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     feedback_age_right_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     tracking_error_left_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     tracking_error_right_m: f64,
 }
 
 #[derive(Serialize)]
 struct PressuresMsg {
     cycle: u64,
+    #[serde(skip_serializing_if = "not_finite")]
     t_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     p_ul_pa: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     p_ll_pa: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     p_ur_pa: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     p_lr_pa: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     p_g1_pa: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     p_g2_pa: f64,
 }
 
 #[derive(Serialize)]
 struct StateMsg {
     cycle: u64,
+    #[serde(skip_serializing_if = "not_finite")]
     t_s: f64,
     run_state: u8,
     run_state_name: &'static str,
@@ -321,14 +406,18 @@ struct StateMsg {
     motion: u8,
     motion_name: &'static str,
     segment: u32,
+    #[serde(skip_serializing_if = "not_finite")]
     freq_hz: f64,
 }
 
 #[derive(Serialize)]
 struct TimingMsg {
     cycle: u64,
+    #[serde(skip_serializing_if = "not_finite")]
     t_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     wake_latency_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     compute_s: f64,
     overruns: u64,
     rx_accepted: u64,
@@ -342,6 +431,7 @@ struct TimingMsg {
 #[derive(Serialize)]
 struct EventMsg<'a> {
     cycle: u64,
+    #[serde(skip_serializing_if = "not_finite")]
     t_s: f64,
     kind: &'static str,
     kind_code: u8,
@@ -350,7 +440,7 @@ struct EventMsg<'a> {
 
 /// Writes the JSON message of `SAMPLE_TOPICS[index]` for `s` into `out` (cleared first).
 /// `backlog` is the number of samples still waiting in the queue. Non-finite floats are
-/// written as `null`.
+/// left out.
 pub fn sample_json(index: usize, s: &Sample, backlog: u64, out: &mut Vec<u8>) {
     out.clear();
     let r = match index {
@@ -458,15 +548,32 @@ mod tests {
 
     fn keys(json: &[u8]) -> Vec<String> {
         let v: Value = serde_json::from_slice(json).unwrap();
-        v.as_object().unwrap().keys().cloned().collect()
+        let mut k: Vec<String> = v.as_object().unwrap().keys().cloned().collect();
+        k.sort();
+        k
+    }
+
+    fn field_names(topic: &Topic) -> Vec<String> {
+        let mut k: Vec<String> = topic.fields.iter().map(|f| f.name.to_string()).collect();
+        k.sort();
+        k
     }
 
     fn check_types(topic: &Topic, json: &[u8]) {
         let v: Value = serde_json::from_slice(json).unwrap();
         for field in topic.fields {
-            let x = &v[field.name];
+            let Some(x) = v.get(field.name) else {
+                assert_eq!(
+                    field.ty,
+                    FieldType::Number,
+                    "{} {}",
+                    topic.topic,
+                    field.name
+                );
+                continue;
+            };
             let ok = match field.ty {
-                FieldType::Number => x.is_number() || x.is_null(),
+                FieldType::Number => x.is_number(),
                 FieldType::Integer => x.is_u64(),
                 FieldType::String => x.is_string(),
                 FieldType::StringArray => x
@@ -477,41 +584,77 @@ mod tests {
         }
     }
 
-    #[test]
-    fn messages_hold_exactly_the_schema_fields() {
-        let s = Sample {
+    fn full_sample() -> Sample {
+        Sample {
             cycle: 7,
             t_s: 0.007,
             device_faults: DeviceFaults::ESTOP | (1 << 15),
-            measured_position_m: [f64::NAN, 0.01],
+            measured_position_m: [0.001, 0.01],
             ..Sample::default()
-        };
-        let mut buf = Vec::new();
-        for (i, topic) in SAMPLE_TOPICS.iter().enumerate() {
-            sample_json(i, &s, 3, &mut buf);
-            let mut want: Vec<String> = topic.fields.iter().map(|f| f.name.to_string()).collect();
-            let mut got = keys(&buf);
-            want.sort();
-            got.sort();
-            assert_eq!(got, want, "{}", topic.topic);
-            check_types(topic, &buf);
-            let schema = topic.json_schema();
-            assert_eq!(schema["properties"].as_object().unwrap().len(), topic.fields.len());
         }
-        let e = Event::new(1.5, 1500, EventKind::Fault, "watchdog");
-        event_json(&e, &mut buf);
-        let mut got = keys(&buf);
-        got.sort();
-        let mut want: Vec<String> = EVENTS.fields.iter().map(|f| f.name.to_string()).collect();
-        want.sort();
-        assert_eq!(got, want);
-        check_types(&EVENTS, &buf);
     }
 
     #[test]
-    fn nan_is_null_and_names_are_given() {
+    fn messages_hold_exactly_the_schema_fields() {
+        let mut buf = Vec::new();
+        for (i, topic) in SAMPLE_TOPICS.iter().enumerate() {
+            sample_json(i, &full_sample(), 3, &mut buf);
+            assert_eq!(keys(&buf), field_names(topic), "{}", topic.topic);
+            check_types(topic, &buf);
+        }
+        let e = Event::new(1.5, 1500, EventKind::Fault, "watchdog");
+        event_json(&e, &mut buf);
+        assert_eq!(keys(&buf), field_names(&EVENTS));
+        check_types(&EVENTS, &buf);
+    }
+
+    /// The subset of JSON Schema that Foxglove's `parseJsonSchema` takes: an object with
+    /// properties of one type each (no type lists, no `null`), array items of one type.
+    #[test]
+    fn schemas_are_what_foxglove_parses() {
+        for topic in TOPICS {
+            let schema = topic.json_schema();
+            let order: Vec<&String> = schema["properties"].as_object().unwrap().keys().collect();
+            let text = String::from_utf8(topic.json_schema_bytes()).unwrap();
+            let mut last = 0;
+            for field in topic.fields {
+                let at = text.find(&format!("\"{}\":{{", field.name)).unwrap();
+                assert!(at > last, "{}: properties in field order", topic.topic);
+                last = at;
+            }
+            assert_eq!(order.len(), topic.fields.len());
+            assert_eq!(schema["type"], "object");
+            assert_eq!(schema["title"], topic.schema_name);
+            let props = schema["properties"].as_object().unwrap();
+            assert_eq!(props.len(), topic.fields.len(), "{}", topic.topic);
+            for (name, prop) in props {
+                let ty = prop["type"].as_str().unwrap_or_else(|| {
+                    panic!("{} {name}: one type per field", topic.topic);
+                });
+                assert!(
+                    ["boolean", "string", "number", "integer", "array"].contains(&ty),
+                    "{} {name}: {ty}",
+                    topic.topic
+                );
+                if ty == "array" {
+                    let item = prop["items"]["type"].as_str().unwrap();
+                    assert!(["string", "number", "integer", "boolean"].contains(&item));
+                }
+                assert!(prop["description"].as_str().is_some_and(|d| !d.is_empty()));
+            }
+            for required in schema["required"].as_array().unwrap() {
+                let name = required.as_str().unwrap();
+                let field = topic.fields.iter().find(|f| f.name == name).unwrap();
+                assert_ne!(field.ty, FieldType::Number, "numbers may be left out");
+            }
+        }
+    }
+
+    #[test]
+    fn unknown_values_are_left_out_and_names_are_given() {
         let s = Sample {
             measured_position_m: [f64::NAN, 0.25],
+            measured_force_n: [f64::INFINITY, 1.0],
             run_state: 2,
             device_state: 3,
             device_faults: DeviceFaults::ESTOP | DeviceFaults::WATCHDOG | (1 << 12),
@@ -521,8 +664,11 @@ mod tests {
         let mut buf = Vec::new();
         sample_json(1, &s, 0, &mut buf);
         let v: Value = serde_json::from_slice(&buf).unwrap();
-        assert!(v["position_left_m"].is_null());
+        assert!(v.get("position_left_m").is_none());
+        assert!(v.get("tracking_error_left_m").is_none());
+        assert!(v.get("force_left_n").is_none());
         assert_eq!(v["position_right_m"], 0.25);
+        check_types(&MEASURED, &buf);
         sample_json(3, &s, 0, &mut buf);
         let v: Value = serde_json::from_slice(&buf).unwrap();
         assert_eq!(v["run_state_name"], "running");
@@ -533,5 +679,7 @@ mod tests {
             json!(["setpoint watchdog", "e-stop", "bit 12"])
         );
         assert_eq!(run_state_name(99), "unknown");
+        assert_eq!(device_state_name(9), "unknown");
+        assert_eq!(motion_name(2), "heave");
     }
 }

@@ -15,8 +15,11 @@ use super::stats::{Histogram, Summary};
 pub struct CycleTiming {
     /// Cycle number from 0.
     pub cycle: u64,
-    /// Loop time (s since the first deadline).
+    /// Loop time of this wake-up (s since the first deadline): when the tick really
+    /// runs, so ages computed against it stay true after a late wake-up.
     pub t_s: f64,
+    /// The deadline this tick was scheduled for (s since the first deadline).
+    pub deadline_s: f64,
     /// How late this wake-up was against its deadline (s).
     pub wake_latency_s: f64,
     /// Compute time of the previous tick (s).
@@ -65,7 +68,8 @@ pub fn run(period_s: f64, task: &mut impl Task, stop: &AtomicBool) -> LoopReport
     loop {
         clock::sleep_until(deadline);
         let woke = clock::now_s();
-        timing.t_s = deadline - start;
+        timing.deadline_s = deadline - start;
+        timing.t_s = woke - start;
         timing.wake_latency_s = woke - deadline;
         wake.record(timing.wake_latency_s);
         let control = task.tick(&timing);
@@ -107,7 +111,8 @@ mod tests {
     impl Task for Count {
         fn tick(&mut self, t: &CycleTiming) -> Control {
             self.n += 1;
-            self.times.push(t.t_s);
+            self.times.push(t.deadline_s);
+            assert!(t.t_s >= t.deadline_s);
             if self.n >= self.stop_at {
                 Control::Stop
             } else {
@@ -123,6 +128,7 @@ mod tests {
             stop_at: 200,
             times: Vec::with_capacity(200),
         };
+        // (records deadlines: they sit on the period grid)
         let stop = AtomicBool::new(false);
         let start = clock::now_s();
         let r = run(1e-3, &mut task, &stop);

@@ -1,0 +1,257 @@
+//! The recorder thread's side: an MCAP writer that turns samples and events into JSON
+//! messages, closes a chunk and flushes the file every chunk interval, and writes the
+//! summary at the end.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Compression, WriteOptions, Writer};
+
+use super::sample::{Event, Sample};
+use super::topics::{self, EVENTS, SAMPLE_TOPICS};
+use super::RecordError;
+
+/// Where the MCAP `library` header field names us.
+const LIBRARY: &str = concat!("hisrig/", env!("CARGO_PKG_VERSION"));
+
+/// An open recording.
+pub(crate) struct McapSink {
+    path: PathBuf,
+    writer: Writer<BufWriter<File>>,
+    sample_channels: [u16; SAMPLE_TOPICS.len()],
+    event_channel: u16,
+    buf: Vec<u8>,
+    run_start_unix_ns: u64,
+    chunk_interval_s: f64,
+    /// Loop time of the last chunk close (None before the first sample).
+    last_close_t_s: Option<f64>,
+    /// Loop time of the last sample written.
+    last_t_s: Option<f64>,
+    /// Wall time of the last chunk close.
+    last_close_wall: Instant,
+    /// Messages written since the last chunk close.
+    dirty: bool,
+    pub(crate) samples_written: u64,
+    pub(crate) events_written: u64,
+    pub(crate) first_cycle: Option<u64>,
+    pub(crate) last_cycle: Option<u64>,
+    /// Places where a cycle number did not follow the one before.
+    pub(crate) cycle_gaps: u64,
+    /// Cycles missing at those places (forward jumps only).
+    pub(crate) missing_cycles: u64,
+}
+
+impl McapSink {
+    /// Creates the file, writes the header, the caller's metadata and the channels, and
+    /// flushes, so even a recording killed right away has them.
+    pub(crate) fn create(
+        path: &Path,
+        run_start_unix_ns: u64,
+        chunk_interval_s: f64,
+        metadata: &[(String, BTreeMap<String, String>)],
+        start_metadata: BTreeMap<String, String>,
+    ) -> Result<Self, RecordError> {
+        let file = File::create(path).map_err(|source| RecordError::Create {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mcap_err = |source| RecordError::Mcap {
+            path: path.to_path_buf(),
+            source,
+        };
+        let opts = WriteOptions::new()
+            .profile("")
+            .library(LIBRARY)
+            .compression(Some(Compression::Zstd))
+            // zstd level 1: on these float-heavy JSON messages levels 3 and 9 made files no
+            // smaller (12.7 MB per minute at 1 kHz) and the writer 1.5-2.6 times slower.
+            .compression_level(1)
+            // No compression worker threads: the recorder stays one thread, next to the
+            // real-time loop on a two-core machine.
+            .compression_threads(0)
+            // Chunks are closed by time (chunk_interval_s); this is only a ceiling.
+            .chunk_size(Some(16 * 1024 * 1024))
+            // Chunks are built in memory and written whole: the file never holds a
+            // half-written chunk, so a killed recording ends on a record boundary.
+            .disable_seeking(true);
+        let mut writer = opts
+            .create(BufWriter::with_capacity(256 * 1024, file))
+            .map_err(mcap_err)?;
+        for (name, map) in metadata {
+            writer
+                .write_metadata(&Metadata {
+                    name: name.clone(),
+                    metadata: map.clone(),
+                })
+                .map_err(mcap_err)?;
+        }
+        writer
+            .write_metadata(&Metadata {
+                name: "recording_start".into(),
+                metadata: start_metadata,
+            })
+            .map_err(mcap_err)?;
+        let mut channel = |topic: &topics::Topic| -> Result<u16, RecordError> {
+            let schema = topic.json_schema_bytes();
+            let schema_id = writer
+                .add_schema(topic.schema_name, "jsonschema", &schema)
+                .map_err(mcap_err)?;
+            let mut meta = BTreeMap::new();
+            meta.insert("description".to_string(), topic.description.to_string());
+            writer
+                .add_channel(schema_id, topic.topic, "json", &meta)
+                .map_err(mcap_err)
+        };
+        let mut sample_channels = [0u16; SAMPLE_TOPICS.len()];
+        for (id, topic) in sample_channels.iter_mut().zip(SAMPLE_TOPICS.iter()) {
+            *id = channel(topic)?;
+        }
+        let event_channel = channel(&EVENTS)?;
+        writer.flush().map_err(mcap_err)?;
+        Ok(McapSink {
+            path: path.to_path_buf(),
+            writer,
+            sample_channels,
+            event_channel,
+            buf: Vec::with_capacity(1024),
+            run_start_unix_ns,
+            chunk_interval_s,
+            last_close_t_s: None,
+            last_t_s: None,
+            last_close_wall: Instant::now(),
+            dirty: false,
+            samples_written: 0,
+            events_written: 0,
+            first_cycle: None,
+            last_cycle: None,
+            cycle_gaps: 0,
+            missing_cycles: 0,
+        })
+    }
+
+    fn mcap_err(&self, source: mcap::McapError) -> RecordError {
+        RecordError::Mcap {
+            path: self.path.clone(),
+            source,
+        }
+    }
+
+    /// Log time of loop time `t_s`: ns since the Unix epoch (the run start plus `t_s`).
+    fn log_time_ns(&self, t_s: f64) -> u64 {
+        let offset_ns = if t_s.is_finite() && t_s > 0.0 {
+            (t_s * 1e9).round() as u64
+        } else {
+            0
+        };
+        self.run_start_unix_ns.saturating_add(offset_ns)
+    }
+
+    /// Writes the five sample messages of `s`; `backlog` is what still waits in the queue.
+    pub(crate) fn write_sample(&mut self, s: &Sample, backlog: u64) -> Result<(), RecordError> {
+        let log_time = self.log_time_ns(s.t_s);
+        for (i, &channel_id) in self.sample_channels.iter().enumerate() {
+            topics::sample_json(i, s, backlog, &mut self.buf);
+            let header = MessageHeader {
+                channel_id,
+                // MCAP sequences are 32 bits: wraps after 49 days at 1 kHz.
+                sequence: s.cycle as u32,
+                log_time,
+                publish_time: log_time,
+            };
+            if let Err(e) = self.writer.write_to_known_channel(&header, &self.buf) {
+                return Err(self.mcap_err(e));
+            }
+        }
+        self.dirty = true;
+        self.samples_written += 1;
+        if let Some(last) = self.last_cycle {
+            if s.cycle != last.wrapping_add(1) {
+                self.cycle_gaps += 1;
+                self.missing_cycles += s.cycle.saturating_sub(last.wrapping_add(1));
+            }
+        }
+        self.first_cycle.get_or_insert(s.cycle);
+        self.last_cycle = Some(s.cycle);
+        self.last_t_s = Some(s.t_s);
+        match self.last_close_t_s {
+            None => self.last_close_t_s = Some(s.t_s),
+            Some(t) if s.t_s - t >= self.chunk_interval_s => self.close_chunk()?,
+            Some(_) => {}
+        }
+        Ok(())
+    }
+
+    /// Writes one `/safety/events` message.
+    pub(crate) fn write_event(&mut self, e: &Event) -> Result<(), RecordError> {
+        let log_time = self.log_time_ns(e.t_s);
+        topics::event_json(e, &mut self.buf);
+        let header = MessageHeader {
+            channel_id: self.event_channel,
+            sequence: self.events_written as u32,
+            log_time,
+            publish_time: log_time,
+        };
+        if let Err(e) = self.writer.write_to_known_channel(&header, &self.buf) {
+            return Err(self.mcap_err(e));
+        }
+        self.dirty = true;
+        self.events_written += 1;
+        Ok(())
+    }
+
+    /// Closes the chunk when messages have waited in it longer than the chunk interval of
+    /// wall time (the loop stalled or stopped pushing).
+    pub(crate) fn close_if_stale(&mut self) -> Result<(), RecordError> {
+        if self.dirty
+            && self.last_close_wall.elapsed() >= Duration::from_secs_f64(self.chunk_interval_s)
+        {
+            self.close_chunk()?;
+        }
+        Ok(())
+    }
+
+    /// Ends the current chunk and hands the file's buffer to the OS; the next interval
+    /// (loop time and wall time) starts now.
+    fn close_chunk(&mut self) -> Result<(), RecordError> {
+        if let Err(e) = self.writer.flush() {
+            return Err(self.mcap_err(e));
+        }
+        if self.last_t_s.is_some() {
+            self.last_close_t_s = self.last_t_s;
+        }
+        self.last_close_wall = Instant::now();
+        self.dirty = false;
+        Ok(())
+    }
+
+    /// Writes the `recording` metadata and the summary (index, statistics), syncs the file
+    /// and returns its size in bytes.
+    pub(crate) fn finish(
+        mut self,
+        recording: BTreeMap<String, String>,
+    ) -> Result<u64, RecordError> {
+        let meta = Metadata {
+            name: "recording".into(),
+            metadata: recording,
+        };
+        if let Err(e) = self.writer.write_metadata(&meta) {
+            return Err(self.mcap_err(e));
+        }
+        if let Err(e) = self.writer.finish() {
+            return Err(self.mcap_err(e));
+        }
+        let io_err = |source| RecordError::Io {
+            path: self.path.clone(),
+            source,
+        };
+        let mut buffered = self.writer.into_inner();
+        buffered.flush().map_err(io_err)?;
+        let file = buffered.get_ref();
+        file.sync_all().map_err(io_err)?;
+        Ok(file.metadata().map_err(io_err)?.len())
+    }
+}

@@ -1,0 +1,193 @@
+//! The rig config (TOML): device, loop, excitation, safety limits, and the
+//! simulated device and HIS parameters. Every field has a default; unknown keys
+//! and out-of-range values are refused with the field, the value and the range.
+
+use std::path::Path;
+
+use hisrig_drivers::simdev::SimDeviceConfig;
+use hisrig_model::his::HisParams;
+use hisrig_safety::Limits;
+use serde::{Deserialize, Serialize};
+
+/// The whole rig config.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct RigConfig {
+    /// Loop and device.
+    pub rig: RigSection,
+    /// The characterisation sweep.
+    pub sweep: SweepSection,
+    /// Safety limits (`[safety]`, `[safety.left]`, `[safety.right]`).
+    pub safety: Limits,
+    /// The simulated device, when `rig.device = "sim"`.
+    pub simdev: SimDeviceConfig,
+    /// The HIS unit (the simulated device's, and the model's prediction).
+    pub his: HisParams,
+}
+
+/// `[rig]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RigSection {
+    /// Control loop rate (Hz), 100..=5000.
+    pub rate_hz: f64,
+    /// `sim` (in-process simulated device) or `can:IFACE` (SocketCAN).
+    pub device: String,
+    /// SCHED_FIFO priority of the loop thread, 1..=99.
+    pub priority: i32,
+    /// CPU to pin the loop to; -1 = the last CPU.
+    pub cpu: i32,
+}
+
+impl Default for RigSection {
+    fn default() -> Self {
+        RigSection {
+            rate_hz: 1000.0,
+            device: "sim".into(),
+            priority: 80,
+            cpu: -1,
+        }
+    }
+}
+
+/// `[sweep]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SweepSection {
+    /// `roll`, `heave` or `both` (roll, then heave).
+    pub motion: String,
+    /// Stroke amplitude (mm, peak).
+    pub amplitude_mm: f64,
+    /// Stepped-sine frequencies (Hz), in order; ignored when a chirp is given.
+    pub freqs_hz: Vec<f64>,
+    /// Full-amplitude cycles per frequency.
+    pub cycles: u32,
+    /// Fade-in and fade-out cycles around each frequency.
+    pub fade_cycles: f64,
+    /// A chirp instead of stepped sines: `"F0:F1:DURATION"` (Hz, Hz, s), logarithmic.
+    pub chirp: Option<String>,
+}
+
+impl Default for SweepSection {
+    fn default() -> Self {
+        SweepSection {
+            motion: "both".into(),
+            amplitude_mm: 2.0,
+            freqs_hz: vec![0.5, 1.0, 2.0, 4.0, 8.0],
+            cycles: 5,
+            fade_cycles: 1.0,
+            chirp: None,
+        }
+    }
+}
+
+/// A config that cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct ConfigError(pub String);
+
+fn bad(field: &str, value: impl std::fmt::Display, allowed: &str) -> ConfigError {
+    ConfigError(format!("{field} = {value}: {allowed}"))
+}
+
+impl RigConfig {
+    /// Reads and validates a rig config file.
+    pub fn load(path: &Path) -> Result<RigConfig, ConfigError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ConfigError(format!("--config {}: cannot read: {e}", path.display())))?;
+        let cfg: RigConfig = toml::from_str(&text)
+            .map_err(|e| ConfigError(format!("--config {}: {e}", path.display())))?;
+        cfg.validate()
+            .map_err(|e| ConfigError(format!("--config {}: {}", path.display(), e.0)))?;
+        Ok(cfg)
+    }
+
+    /// Checks every section.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let r = &self.rig;
+        if !(r.rate_hz.is_finite() && (100.0..=5000.0).contains(&r.rate_hz)) {
+            return Err(bad("rig.rate_hz", r.rate_hz, "must be in [100, 5000] Hz"));
+        }
+        if r.device != "sim" && r.device.strip_prefix("can:").is_none_or(|i| i.is_empty()) {
+            return Err(bad(
+                "rig.device",
+                &r.device,
+                "must be \"sim\" or \"can:IFACE\" (e.g. can:vcan0)",
+            ));
+        }
+        if !(1..=99).contains(&r.priority) {
+            return Err(bad("rig.priority", r.priority, "must be in [1, 99]"));
+        }
+        if r.cpu < -1 {
+            return Err(bad(
+                "rig.cpu",
+                r.cpu,
+                "must be -1 (last CPU) or a CPU index",
+            ));
+        }
+        let s = &self.sweep;
+        if !["roll", "heave", "both"].contains(&s.motion.as_str()) {
+            return Err(bad(
+                "sweep.motion",
+                &s.motion,
+                "must be roll, heave or both",
+            ));
+        }
+        if !(s.amplitude_mm.is_finite() && s.amplitude_mm > 0.0) {
+            return Err(bad(
+                "sweep.amplitude_mm",
+                s.amplitude_mm,
+                "must be positive",
+            ));
+        }
+        self.safety
+            .validate()
+            .map_err(|e| ConfigError(e.to_string()))?;
+        self.safety
+            .validate_period(1.0 / r.rate_hz)
+            .map_err(|e| ConfigError(e.to_string()))?;
+        self.simdev
+            .validate()
+            .map_err(|e| ConfigError(e.to_string()))?;
+        self.his
+            .validate()
+            .map_err(|e| ConfigError(e.to_string()))?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_round_trip() {
+        let c = RigConfig::default();
+        c.validate().unwrap();
+        let text = toml::to_string(&c).unwrap();
+        let back: RigConfig = toml::from_str(&text).unwrap();
+        assert_eq!(back, c);
+    }
+
+    #[test]
+    fn bad_fields_are_named() {
+        let e = toml::from_str::<RigConfig>("[rig]\nrate = 1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("rate"), "{e}");
+        let c: RigConfig = toml::from_str("[rig]\nrate_hz = 50000\n").unwrap();
+        assert!(c
+            .validate()
+            .unwrap_err()
+            .0
+            .starts_with("rig.rate_hz = 50000"));
+        let c: RigConfig = toml::from_str("[rig]\ndevice = \"usb\"\n").unwrap();
+        assert!(c.validate().unwrap_err().0.starts_with("rig.device = usb"));
+        let c: RigConfig = toml::from_str("[safety.left]\nstroke_m = 0.5\n").unwrap();
+        assert!(
+            c.validate().unwrap_err().0.contains("safety.left.stroke_m"),
+            "{:?}",
+            c.validate()
+        );
+    }
+}

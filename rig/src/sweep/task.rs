@@ -1,0 +1,363 @@
+//! One tick of the sweep, as the real-time loop runs it: poll the device, let the
+//! supervisor observe, ask the program, filter through the safety layer, send,
+//! record. Nothing here allocates, locks or logs.
+
+use std::fmt::Write as _;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicU8, Ordering};
+use std::sync::Arc;
+
+use hisrig_drivers::device::ActuatorSetpoint;
+use hisrig_drivers::device::Device;
+use hisrig_model::signals::Motion;
+use hisrig_safety::{Decision, Event as SafetyEvent, Request, RunState, Supervisor};
+
+use super::link;
+use super::program::Program;
+use crate::record::{Event, EventKind, FixedText, RecorderProducer, Sample};
+use crate::rt::cycle::{Control, CycleTiming, Task};
+
+/// How the run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Still running.
+    Running = 0,
+    /// The whole program ran and the unit is back at rest.
+    Completed = 1,
+    /// Stopped on request (Ctrl-C, SIGTERM): safe stop done.
+    Interrupted = 2,
+    /// A fault stopped the run: safe stop done, see the events.
+    Fault = 3,
+    /// Emergency stop.
+    EStop = 4,
+    /// The pre-run checks never passed: nothing moved.
+    NotArmed = 5,
+}
+
+impl Outcome {
+    fn from_u8(v: u8) -> Outcome {
+        match v {
+            1 => Outcome::Completed,
+            2 => Outcome::Interrupted,
+            3 => Outcome::Fault,
+            4 => Outcome::EStop,
+            5 => Outcome::NotArmed,
+            _ => Outcome::Running,
+        }
+    }
+}
+
+/// What the loop shares with the display thread (atomics only).
+#[derive(Debug, Default)]
+pub struct Shared {
+    /// Program time in microseconds.
+    pub program_us: AtomicU64,
+    /// 1 roll, 2 heave, 0 none.
+    pub motion: AtomicU8,
+    /// Frequency of the present segment, as f64 bits.
+    pub freq_bits: AtomicU64,
+    /// Run state code.
+    pub state: AtomicU8,
+    /// Outcome code.
+    pub outcome: AtomicU8,
+    /// Set by a signal handler: stop safely.
+    pub stop_requested: Arc<AtomicBool>,
+}
+
+impl Shared {
+    /// The outcome so far.
+    pub fn outcome(&self) -> Outcome {
+        Outcome::from_u8(self.outcome.load(Ordering::Relaxed))
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    /// Waiting for the pre-run checks, then Arm.
+    Arming { since_s: f64 },
+    /// Armed: waiting for the device to report enabled, then Start.
+    Starting { since_s: f64 },
+    /// The program runs from `start_s` (loop time).
+    Running { start_s: f64 },
+    /// A stop was requested (end of program or interrupt); waiting for Idle.
+    Stopping { outcome: Outcome },
+    /// A fault or e-stop: waiting for the safe stop to finish.
+    Halting { outcome: Outcome, since_s: f64 },
+    /// Done.
+    Done,
+}
+
+/// Longest wait for the pre-run checks and for the device to enable (s).
+const ARM_TIMEOUT_S: f64 = 3.0;
+
+/// The sweep's tick.
+pub struct SweepTask {
+    device: Box<dyn Device + Send>,
+    supervisor: Supervisor,
+    program: Program,
+    recorder: RecorderProducer,
+    shared: Arc<Shared>,
+    phase: Phase,
+    rate_hz: f64,
+    last_setpoints: [ActuatorSetpoint; 2],
+    halt_cycles: u64,
+    /// The program's present motion code, segment and frequency (for the sample).
+    current: (u8, u32, f64),
+}
+
+impl SweepTask {
+    /// A task ready to run; everything it needs is allocated here.
+    pub fn new(
+        device: Box<dyn Device + Send>,
+        supervisor: Supervisor,
+        program: Program,
+        recorder: RecorderProducer,
+        shared: Arc<Shared>,
+        rate_hz: f64,
+    ) -> Self {
+        let halt_cycles = supervisor.safe_stop_bound_cycles() as u64 + (0.5 * rate_hz) as u64;
+        SweepTask {
+            device,
+            supervisor,
+            program,
+            recorder,
+            shared,
+            phase: Phase::Arming { since_s: 0.0 },
+            rate_hz,
+            last_setpoints: [ActuatorSetpoint::default(); 2],
+            halt_cycles,
+            current: (0, 0, 0.0),
+        }
+    }
+
+    /// The recorder's producer (to read its drop count at the end).
+    pub fn into_recorder(self) -> RecorderProducer {
+        self.recorder
+    }
+
+    fn event(&mut self, t: &CycleTiming, kind: EventKind, text: &FixedText) {
+        let e = Event {
+            t_s: t.t_s,
+            cycle: t.cycle,
+            kind,
+            text: *text,
+        };
+        self.recorder.event(&e);
+    }
+
+    fn record_events(&mut self, t: &CycleTiming, d: &Decision) {
+        for ev in d.events.iter() {
+            let mut text = FixedText::default();
+            let kind = match ev {
+                SafetyEvent::StateChanged(tr) => {
+                    let _ = write!(text, "{} -> {}", tr.from, tr.to);
+                    EventKind::StateChange
+                }
+                SafetyEvent::Raised(cause) => {
+                    let _ = write!(text, "{cause}");
+                    EventKind::Fault
+                }
+                SafetyEvent::Limited { side, flags } => {
+                    let _ = write!(text, "{side:?}: {flags:?}");
+                    EventKind::LimitApplied
+                }
+                SafetyEvent::ResetAbandoned => {
+                    let _ = write!(text, "reset not confirmed by the device");
+                    EventKind::Warning
+                }
+            };
+            self.event(t, kind, &text);
+        }
+    }
+
+    fn advance_phase(&mut self, t: &CycleTiming, state: RunState) -> [f64; 2] {
+        let now = t.t_s;
+        let stop = self.shared.stop_requested.load(Ordering::Relaxed);
+        let mut requested = [
+            self.last_setpoints[0].position_m,
+            self.last_setpoints[1].position_m,
+        ];
+        if matches!(state, RunState::Fault | RunState::EStop)
+            && !matches!(self.phase, Phase::Halting { .. } | Phase::Done)
+        {
+            let outcome = if state == RunState::EStop {
+                Outcome::EStop
+            } else {
+                Outcome::Fault
+            };
+            self.phase = Phase::Halting {
+                outcome,
+                since_s: now,
+            };
+        }
+        self.phase = match self.phase {
+            Phase::Arming { since_s } => {
+                if stop {
+                    Phase::Stopping {
+                        outcome: Outcome::Interrupted,
+                    }
+                } else if self.supervisor.request(Request::Arm).is_ok() {
+                    Phase::Starting { since_s: now }
+                } else if now - since_s > ARM_TIMEOUT_S {
+                    self.finish(t, Outcome::NotArmed);
+                    Phase::Done
+                } else {
+                    self.phase
+                }
+            }
+            Phase::Starting { since_s } => {
+                if stop {
+                    let _ = self.supervisor.request(Request::Stop);
+                    Phase::Stopping {
+                        outcome: Outcome::Interrupted,
+                    }
+                } else if self.supervisor.request(Request::Start).is_ok() {
+                    Phase::Running { start_s: now }
+                } else if now - since_s > ARM_TIMEOUT_S {
+                    let _ = self.supervisor.request(Request::Stop);
+                    Phase::Stopping {
+                        outcome: Outcome::NotArmed,
+                    }
+                } else {
+                    self.phase
+                }
+            }
+            Phase::Running { start_s } => {
+                let tp = now - start_s;
+                match self.program.sample(tp) {
+                    Some(s) if !stop => {
+                        let st = s.signal.strokes;
+                        requested = [st.z_l_m, st.z_r_m];
+                        // Segments numbered across the parts, so each (motion, frequency) is one.
+                        let segment = (s.part * 1000 + s.signal.segment) as u32;
+                        self.current = (motion_code(s.motion), segment, s.signal.freq_hz);
+                        self.shared
+                            .program_us
+                            .store((tp * 1e6) as u64, Ordering::Relaxed);
+                        self.shared
+                            .motion
+                            .store(motion_code(s.motion), Ordering::Relaxed);
+                        self.shared
+                            .freq_bits
+                            .store(s.signal.freq_hz.to_bits(), Ordering::Relaxed);
+                        self.phase
+                    }
+                    other => {
+                        let _ = self.supervisor.request(Request::Stop);
+                        let outcome = if other.is_none() {
+                            Outcome::Completed
+                        } else {
+                            Outcome::Interrupted
+                        };
+                        Phase::Stopping { outcome }
+                    }
+                }
+            }
+            Phase::Stopping { outcome } => {
+                if state == RunState::Idle {
+                    self.finish(t, outcome);
+                    Phase::Done
+                } else {
+                    self.phase
+                }
+            }
+            Phase::Halting { outcome, since_s } => {
+                // The supervisor runs the safe stop and disables; give it its bound.
+                if now - since_s > self.halt_cycles as f64 / self.rate_hz {
+                    self.finish(t, outcome);
+                    Phase::Done
+                } else {
+                    self.phase
+                }
+            }
+            Phase::Done => Phase::Done,
+        };
+        requested
+    }
+
+    fn finish(&mut self, t: &CycleTiming, outcome: Outcome) {
+        self.shared.outcome.store(outcome as u8, Ordering::Relaxed);
+        let mut text = FixedText::default();
+        let _ = write!(text, "run ended: {outcome:?}");
+        self.event(t, EventKind::Info, &text);
+    }
+}
+
+fn motion_code(m: Motion) -> u8 {
+    match m {
+        Motion::Roll => 1,
+        Motion::Heave => 2,
+    }
+}
+
+impl Task for SweepTask {
+    fn tick(&mut self, t: &CycleTiming) -> Control {
+        let now = t.t_s;
+        let m = *self.device.poll(now);
+        let obs = link::observation(&m);
+        let state = self.supervisor.observe(now, &obs);
+        let requested = self.advance_phase(t, state);
+        let d = self.supervisor.filter(requested);
+        if let Some(c) = d.device_command {
+            let _ = self.device.command(link::command(c));
+        }
+        if d.send {
+            let sp = [
+                ActuatorSetpoint {
+                    position_m: d.setpoints[0].position_m,
+                    velocity_m_s: Some(d.setpoints[0].velocity_m_s),
+                },
+                ActuatorSetpoint {
+                    position_m: d.setpoints[1].position_m,
+                    velocity_m_s: Some(d.setpoints[1].velocity_m_s),
+                },
+            ];
+            let _ = self.device.send_setpoints(&sp);
+            self.last_setpoints = sp;
+        }
+        if t.cycle
+            .is_multiple_of(((self.rate_hz * 0.02) as u64).max(1))
+        {
+            let _ = self.device.heartbeat(link::heartbeat_state(d.state));
+        }
+        self.shared.state.store(d.state as u8, Ordering::Relaxed);
+        self.record_events(t, &d);
+
+        let mut s = Sample::unknown(t.cycle, now);
+        s.requested_m = requested;
+        s.setpoint_m = [d.setpoints[0].position_m, d.setpoints[1].position_m];
+        s.setpoint_velocity_m_s = [d.setpoints[0].velocity_m_s, d.setpoints[1].velocity_m_s];
+        for i in 0..2 {
+            if let Some(fb) = m.feedback[i] {
+                s.measured_position_m[i] = fb.value.position_m.unwrap_or(f64::NAN);
+                s.measured_force_n[i] = fb.value.force_n.unwrap_or(f64::NAN);
+                s.feedback_age_s[i] = now - fb.received_s;
+            }
+        }
+        if m.pressures_received_s.iter().all(|p| p.is_some()) {
+            s.pressures_pa = m.pressures_pa;
+        }
+        s.run_state = link::heartbeat_state(d.state) as u8;
+        if let Some(st) = m.status {
+            s.device_state = st.value.state as u8;
+            s.device_faults = st.value.faults.0;
+        }
+        if let Phase::Running { .. } = self.phase {
+            (s.motion, s.segment, s.freq_hz) = self.current;
+        }
+        s.wake_latency_s = t.wake_latency_s;
+        s.compute_s = t.last_compute_s;
+        s.overruns = t.overruns;
+        s.rx_accepted = m.rx.accepted;
+        s.rx_refused = m.rx.refused();
+        s.rx_lost = m.rx.lost;
+        s.tx_queue_full = m.tx_queue_full;
+        s.queue_full_drops = self.recorder.dropped();
+        self.recorder.push(&s);
+
+        if self.phase == Phase::Done {
+            Control::Stop
+        } else {
+            Control::Continue
+        }
+    }
+}
