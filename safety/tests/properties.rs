@@ -366,8 +366,13 @@ impl Checker {
                 self.reset_accepted = true;
             }
             if self.reset_accepted {
+                // The device's confirmation (observe: EStop -> Idle) and an Arm
+                // request (Idle -> Armed) can fall in the same cycle.
+                let armed_through_idle = d.state == RunState::Armed
+                    && request == Some(Request::Arm)
+                    && outcome == Some(Ok(()));
                 check!(
-                    matches!(d.state, RunState::EStop | RunState::Idle),
+                    matches!(d.state, RunState::EStop | RunState::Idle) || armed_through_idle,
                     "after an accepted reset, e-stop went to {:?}",
                     d.state
                 );
