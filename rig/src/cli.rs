@@ -17,7 +17,11 @@ pub const EXIT_USAGE: u8 = 2;
 /// hisrig: hardware-in-the-loop rig controller for hydraulic interconnected
 /// suspension (HIS) prototypes.
 #[derive(Debug, Parser)]
-#[command(name = "hisrig", version, about, long_about = None)]
+#[command(
+    name = "hisrig",
+    version,
+    about = "hisrig: hardware-in-the-loop rig controller for hydraulic interconnected suspension (HIS) prototypes"
+)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -25,11 +29,12 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// The main job: a roll and heave characterisation sweep of an HIS prototype
-    /// through the real-time loop and the safety layer, on the in-process simulated
-    /// device (default) or a rig over CAN; recorded to MCAP. Exit codes: 0 completed,
-    /// 1 error, 2 bad input (nothing moved), 3 interrupted (safe stop done), 4 fault,
-    /// 5 e-stop, 6 pre-run checks failed (nothing moved).
+    /// Roll/heave characterisation sweep through the real-time loop and the safety
+    /// layer (simulated device by default, or a rig over CAN), recorded to MCAP.
+    ///
+    /// Exit codes: 0 completed, 1 error, 2 bad input (nothing moved), 3 interrupted
+    /// (safe stop done), 4 fault (safe stop done), 5 e-stop, 6 pre-run checks failed
+    /// (nothing moved).
     Sweep(SweepCliArgs),
     /// Work with the numerical HIS model (no rig, no hardware).
     #[command(subcommand)]
@@ -40,9 +45,11 @@ enum Command {
     /// Benchmarks of the real-time parts.
     #[command(subcommand)]
     Bench(BenchCommand),
-    /// Run the simulated HIS prototype (two servo-hydraulic actuators driving the
-    /// HIS model, load cells, watchdog, fault injection) on a CAN interface, as a
-    /// separate process that behaves like the physical rig.
+    /// Run the simulated HIS prototype on a CAN interface, as a separate process.
+    ///
+    /// Two servo-hydraulic actuators driving the HIS model, load cells, travel
+    /// limits, its own state machine and watchdog, fault injection: it behaves like
+    /// the physical rig (see drivers/can-protocol.md).
     Simdev {
         /// CAN interface to serve (e.g. vcan0, can0).
         #[arg(long, value_name = "IFACE")]
