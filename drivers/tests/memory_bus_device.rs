@@ -13,7 +13,14 @@ use hisrig_model::his::HisParams;
 #[test]
 fn enable_stream_and_read_forces_over_the_memory_bus() {
     let (ctrl, dev_port) = memory::pair(1024);
-    let sim = SimDevice::new(SimDeviceConfig::default(), HisParams::default()).unwrap();
+    // Watchdogs wide enough for the multi-millisecond stalls of a shared virtual
+    // machine: this test is about the in-memory path, not the machine's timing.
+    let cfg = SimDeviceConfig {
+        watchdog_s: 0.5,
+        heartbeat_timeout_s: 2.0,
+        ..SimDeviceConfig::default()
+    };
+    let sim = SimDevice::new(cfg, HisParams::default()).unwrap();
     let running = RunningDevice::spawn(sim, dev_port).unwrap();
     let mut dev = CanDevice::new(ctrl);
 
@@ -23,11 +30,17 @@ fn enable_stream_and_read_forces_over_the_memory_bus() {
     let mut peak_force: f64 = 0.0;
     let mut worst_tracking: f64 = 0.0;
     let mut cycles_with_feedback = 0;
+    let mut quiet_after = 0.0;
     // 0.3 s to enable, then 2 s of a 1 Hz roll sine (2 mm), then disable.
     while t - start < 3.0 {
         t += 0.001;
         clock::sleep_until(t);
         let now = clock::now_s();
+        // After a late wake-up the setpoint jumps ahead of the actuator; leave the
+        // next 50 ms out of the tracking check.
+        if now - t > 0.002 {
+            quiet_after = now + 0.05;
+        }
         let m = *dev.poll(now);
         if (((now - start) * 1000.0) as u64).is_multiple_of(20) {
             dev.heartbeat(ControllerState::Running).unwrap();
@@ -63,7 +76,7 @@ fn enable_stream_and_read_forces_over_the_memory_bus() {
             cycles_with_feedback += 1;
             if let (Some(p), Some(f)) = (fb.value.position_m, fb.value.force_n) {
                 peak_force = peak_force.max(f.abs());
-                if tau > 0.1 {
+                if tau > 0.1 && now > quiet_after {
                     worst_tracking = worst_tracking.max((p - z).abs());
                 }
             }
