@@ -59,7 +59,7 @@ pub fn loop_command(duration_s: f64, rate_hz: f64, cpu: Option<usize>) -> Result
             "--rate-hz = {rate_hz}: must be in [100, 5000] Hz"
         )));
     }
-    let ncpu = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let ncpu = sched::cpu_count();
     if let Some(c) = cpu {
         if c >= ncpu {
             return Err(CliError::Usage(format!(

@@ -14,6 +14,11 @@ pub struct RtSetup {
     pub warnings: Vec<String>,
 }
 
+/// CPUs this process may use (at least 1): the last one is the loop's default.
+pub fn cpu_count() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
 /// Applies real-time settings to the calling thread (call it on the loop thread
 /// before the loop starts; it allocates the warning strings, so never inside).
 pub fn setup_current_thread(priority: i32, cpu: Option<usize>) -> RtSetup {

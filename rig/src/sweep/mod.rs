@@ -163,12 +163,7 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
         shared.clone(),
         rate_hz,
     );
-    let ncpu = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let cpu = if cfg.rig.cpu < 0 {
-        ncpu - 1
-    } else {
-        cfg.rig.cpu as usize
-    };
+    let cpu = loop_cpu(cfg.rig.cpu);
     let priority = cfg.rig.priority;
     let (warn_tx, warn_rx) = std::sync::mpsc::channel();
     let loop_thread = std::thread::Builder::new()
@@ -195,14 +190,13 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
     );
     while !loop_thread.is_finished() {
         std::thread::sleep(Duration::from_millis(100));
-        let motion = match shared.motion.load(Ordering::Relaxed) {
-            1 => "roll",
-            2 => "heave",
-            _ => "-",
-        };
+        let motion = record::topics::motion_name(shared.motion.load(Ordering::Relaxed));
         let freq = f64::from_bits(shared.freq_bits.load(Ordering::Relaxed));
         let state = shared.state.load(Ordering::Relaxed);
-        bar.set_message(format!("{motion} {freq} Hz ({})", state_name(state)));
+        bar.set_message(format!(
+            "{motion} {freq} Hz ({})",
+            record::topics::run_state_name(state)
+        ));
         bar.set_position(shared.program_us.load(Ordering::Relaxed) / 1000);
     }
     bar.finish_and_clear();
@@ -251,17 +245,9 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
 
 /// The loop's CPU: the configured one, or the last.
 fn loop_cpu(configured: i32) -> usize {
-    let ncpu = std::thread::available_parallelism().map_or(1, |n| n.get());
     if configured < 0 {
-        ncpu - 1
+        sched::cpu_count() - 1
     } else {
         configured as usize
     }
-}
-
-fn state_name(code: u8) -> &'static str {
-    ["idle", "armed", "running", "stopping", "fault", "e-stop"]
-        .get(code as usize)
-        .copied()
-        .unwrap_or("?")
 }

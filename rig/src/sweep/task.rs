@@ -55,7 +55,7 @@ pub struct Shared {
     pub motion: AtomicU8,
     /// Frequency of the present segment, as f64 bits.
     pub freq_bits: AtomicU64,
-    /// Run state code.
+    /// Run state, as the recorded `run_state` code (`ControllerState`).
     pub state: AtomicU8,
     /// Outcome code.
     pub outcome: AtomicU8,
@@ -319,7 +319,9 @@ impl Task for SweepTask {
         {
             let _ = self.device.heartbeat(link::heartbeat_state(d.state));
         }
-        self.shared.state.store(d.state as u8, Ordering::Relaxed);
+        self.shared
+            .state
+            .store(link::heartbeat_state(d.state) as u8, Ordering::Relaxed);
         self.record_events(t, &d);
 
         let mut s = Sample::unknown(t.cycle, now);
