@@ -72,11 +72,19 @@ pub fn loop_command(duration_s: f64, rate_hz: f64, cpu: Option<usize>) -> Result
     // keep the other.
     let cpu = cpu.or(Some(ncpu - 1));
 
+    let latency_hold = sched::hold_cpu_wakeup_latency();
+    if let Err(w) = &latency_hold {
+        eprintln!("{w}");
+    }
     let (ctrl, dev_port) = memory::pair(4096);
     let sim = SimDevice::new(SimDeviceConfig::default(), Default::default())
         .map_err(|e| CliError::Failed(e.into()))?;
-    let device_thread =
-        RunningDevice::spawn(sim, dev_port).map_err(|e| CliError::Failed(e.into()))?;
+    // The simulated device on another CPU when there is one: on the loop's CPU its
+    // wake-ups (at the same millisecond boundaries) would be counted as the loop's
+    // latency, which is what the benchmark is meant to compare with cyclictest.
+    let device_cpu = cpu.filter(|_| ncpu > 1).map(|c| (c + 1) % ncpu);
+    let device_thread = RunningDevice::spawn_pinned(sim, dev_port, None, device_cpu)
+        .map_err(|e| CliError::Failed(e.into()))?;
     let cycles = (duration_s * rate_hz).round() as u64;
     let mut task = HoldZero {
         device: CanDevice::new(ctrl),
@@ -115,6 +123,7 @@ pub fn loop_command(duration_s: f64, rate_hz: f64, cpu: Option<usize>) -> Result
         .map_err(|_| CliError::Failed(anyhow::anyhow!("the loop thread panicked")))?;
     stop.store(true, Ordering::Relaxed);
     drop(device_thread);
+    drop(latency_hold);
     for w in &setup.warnings {
         eprintln!("{w}");
     }

@@ -64,3 +64,31 @@ pub fn setup_current_thread(priority: i32, cpu: Option<usize>) -> RtSetup {
     }
     out
 }
+
+/// While alive, asks the kernel to keep every CPU out of idle states slower to leave
+/// than 0 us (the PM QoS request `/dev/cpu_dma_latency`, as `cyclictest` makes by
+/// default). Without it, a CPU that idles between ticks can take tens of
+/// microseconds to wake up (on a VM's haltpoll driver about 20-30 us more at the
+/// median), and that shows as the loop's wake-up latency.
+#[derive(Debug)]
+pub struct CpuLatencyHold {
+    // The request lasts as long as the file stays open.
+    _file: std::fs::File,
+}
+
+/// Holds the CPUs' wake-up latency at 0 us for as long as the returned value lives;
+/// the error is the one-line warning to print when that is not permitted.
+pub fn hold_cpu_wakeup_latency() -> Result<CpuLatencyHold, String> {
+    use std::io::Write;
+    let path = "/dev/cpu_dma_latency";
+    let open = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .and_then(|mut f| f.write_all(&0i32.to_ne_bytes()).map(|()| f));
+    match open {
+        Ok(file) => Ok(CpuLatencyHold { _file: file }),
+        Err(e) => Err(format!(
+            "warning: cannot hold the CPUs awake ({path}: {e}): idle cores may wake up tens of microseconds later (run as root to allow it)"
+        )),
+    }
+}

@@ -165,6 +165,10 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
     );
     let cpu = loop_cpu(cfg.rig.cpu);
     let priority = cfg.rig.priority;
+    let latency_hold = sched::hold_cpu_wakeup_latency();
+    if let Err(w) = &latency_hold {
+        eprintln!("{w}");
+    }
     let (warn_tx, warn_rx) = std::sync::mpsc::channel();
     let loop_thread = std::thread::Builder::new()
         .name("rt-loop".into())
@@ -204,6 +208,7 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
         .join()
         .map_err(|_| CliError::Failed(anyhow::anyhow!("the loop thread panicked")))?;
     drop(sim_thread);
+    drop(latency_hold);
     let producer = task.into_recorder();
     let dropped = producer.dropped();
     drop(producer);
