@@ -353,6 +353,37 @@ impl Chirp {
         })
     }
 
+    /// Roll or heave.
+    pub fn motion(&self) -> Motion {
+        self.motion
+    }
+
+    /// Start and end frequencies (Hz).
+    pub fn freqs_hz(&self) -> (f64, f64) {
+        (self.f0_hz, self.f1_hz)
+    }
+
+    /// Length of each fade (s): the full amplitude runs from here to `duration_s - fade_s`.
+    pub fn fade_s(&self) -> f64 {
+        self.fade_s
+    }
+
+    /// Time (s) at which the instantaneous frequency is `freq_hz` (`None` outside the sweep).
+    pub fn time_at_freq_s(&self, freq_hz: f64) -> Option<f64> {
+        let (f0, f1, big_t) = (self.f0_hz, self.f1_hz, self.duration_s);
+        let (lo, hi) = (f0.min(f1), f0.max(f1));
+        if !(freq_hz >= lo && freq_hz <= hi) {
+            return None;
+        }
+        if (f1 / f0 - 1.0).abs() <= 1e-12 {
+            return Some(0.0);
+        }
+        Some(match self.law {
+            ChirpLaw::Logarithmic => big_t * (freq_hz / f0).ln() / (f1 / f0).ln(),
+            ChirpLaw::Linear => big_t * (freq_hz - f0) / (f1 - f0),
+        })
+    }
+
     /// Phase (rad) and instantaneous frequency (Hz) at `t_s`.
     fn phase(&self, t_s: f64) -> (f64, f64) {
         let (f0, f1, big_t) = (self.f0_hz, self.f1_hz, self.duration_s);
@@ -547,6 +578,15 @@ mod tests {
         }
         // Log sweep: equal time per octave (0.5 -> 1 Hz takes a quarter of 4 octaves).
         assert!((measured_frequency(&log, 15.0) - 1.0).abs() < 1e-6);
+        // The time of a frequency inverts the law (checked on the measured frequency).
+        for c in [lin, log] {
+            for f in [0.5, 0.7, 1.0, 3.3, 8.0] {
+                let t = c.time_at_freq_s(f).unwrap();
+                assert!((measured_frequency(&c, t.clamp(1e-6, 60.0 - 1e-6)) - f).abs() < 1e-5);
+            }
+            assert_eq!(c.time_at_freq_s(0.4), None);
+            assert_eq!(c.time_at_freq_s(8.1), None);
+        }
     }
 
     #[test]

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-use crate::{bench_cmd, can_cmd, model_sweep, simdev_cmd, sweep};
+use crate::{bench_cmd, can_cmd, model_sweep, report, simdev_cmd, sweep};
 
 /// Exit code for a run that completed.
 pub const EXIT_OK: u8 = 0;
@@ -36,6 +36,20 @@ enum Command {
     /// (safe stop done), 4 fault (safe stop done), 5 e-stop, 6 pre-run checks failed
     /// (nothing moved).
     Sweep(SweepCliArgs),
+    /// Report of a recorded run: characterisation from the measured signals with the
+    /// HIS model's prediction for the same motion, loop timing, safety events.
+    ///
+    /// Writes summary.csv, events.csv, report.md, hysteresis.png,
+    /// dynamic_stiffness.png and timing.png. `hisrig sweep` writes this report into
+    /// its run folder by itself; use this command on a copy, or a run cut short.
+    Report {
+        /// The recording (run.mcap in a run folder).
+        #[arg(value_name = "RUN.mcap")]
+        mcap: PathBuf,
+        /// Folder for the report [default: the recording's folder].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
     /// Work with the numerical HIS model (no rig, no hardware).
     #[command(subcommand)]
     Model(ModelCommand),
@@ -276,6 +290,7 @@ fn init_logging() {
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Sweep(args) => sweep::command(&args),
+        Command::Report { mcap, out } => report::command(&mcap, out.as_deref()),
         Command::Model(ModelCommand::Sweep(args)) => model_sweep::command(&args),
         Command::Can(CanCommand::Busload { rate_hz, bitrate }) => {
             can_cmd::busload_command(rate_hz, bitrate)

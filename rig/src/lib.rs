@@ -6,6 +6,7 @@ pub mod cli;
 pub mod model_sweep;
 pub mod plot;
 pub mod record;
+pub mod report;
 pub mod rt;
 pub mod run_dir;
 pub mod simdev_cmd;

@@ -32,6 +32,11 @@ pub struct Series {
     pub x: Vec<f64>,
     /// Ordinates, one per abscissa.
     pub y: Vec<f64>,
+    /// Palette colour to use (`None`: the series' position in the panel). Series that
+    /// belong together, such as a measurement and its model prediction, share one.
+    pub colour: Option<usize>,
+    /// Draw dashed (a model prediction next to a measurement, say).
+    pub dashed: bool,
 }
 
 /// One panel (sub-plot) with axes and several series.
@@ -712,7 +717,7 @@ impl Legend {
             .iter()
             .enumerate()
             .map(|(i, s)| {
-                let (colour, dashed) = series_look(i);
+                let (colour, dashed) = series_look(i, s);
                 (
                     fit_text(area, s.label.trim(), style, max_text_width),
                     colour,
@@ -792,10 +797,17 @@ impl Legend {
     }
 }
 
-/// Colour and dash of the `index`-th series: colours cycle through the palette, and from the
-/// eleventh series on lines are dashed so that series sharing a colour stay apart.
-fn series_look(index: usize) -> (RGBColor, bool) {
-    (PALETTE[index % PALETTE.len()], index >= PALETTE.len())
+/// Colour and dash of the `index`-th series: its own choice if it made one, otherwise colours
+/// cycle through the palette, and from the eleventh series on lines are dashed so that series
+/// sharing a colour stay apart.
+fn series_look(index: usize, series: &Series) -> (RGBColor, bool) {
+    match series.colour {
+        Some(c) => (PALETTE[c % PALETTE.len()], series.dashed),
+        None => (
+            PALETTE[index % PALETTE.len()],
+            series.dashed || index >= PALETTE.len(),
+        ),
+    }
 }
 
 /// Whether the segment `a`-`b` touches the rectangle (Liang–Barsky clipping).
@@ -1010,8 +1022,8 @@ fn draw_panel<DB: DrawingBackend>(
         .draw_series(std::iter::once(PathElement::new(frame, AXIS_COLOUR)))
         .map_err(text)?;
 
-    for (index, series_runs) in runs.iter().enumerate() {
-        let (colour, dashed) = series_look(index);
+    for (index, (series_runs, s)) in runs.iter().zip(&panel.series).enumerate() {
+        let (colour, dashed) = series_look(index, s);
         let line = ShapeStyle {
             color: colour.to_rgba(),
             filled: false,
@@ -1086,6 +1098,7 @@ mod tests {
             label: label.to_string(),
             x,
             y,
+            ..Default::default()
         }
     }
 

@@ -3,55 +3,16 @@
 
 use std::process::Command;
 
-fn hisrig(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_hisrig"))
-        .args(args)
-        .output()
-        .expect("hisrig runs")
-}
-
-/// Timeouts wide enough for the multi-millisecond stalls of a shared virtual
-/// machine (cyclictest sees up to ~100 ms here); the defaults (5 ms feedback,
-/// 20 ms device watchdog) are what a rig PC should meet.
-const TOLERANT: &str = "[safety]\nfeedback_timeout_s = 0.1\n\
-                        [simdev]\nwatchdog_s = 0.5\nheartbeat_timeout_s = 2.0\n";
+mod sweep_support;
+use sweep_support::{hisrig, sweep_until_not_stalled};
 
 #[test]
 fn a_short_sweep_runs_safely_and_is_recorded() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = dir.path().join("rig.toml");
-    std::fs::write(&cfg, TOLERANT).unwrap();
-    // A stall of the whole machine longer than the timeouts (seen here, rarely) is
-    // a fault the safety layer must catch; then the run is repeated, at most twice.
-    let mut attempt = 0;
-    let (out, stdout) = loop {
-        attempt += 1;
-        let out = dir.path().join(format!("run{attempt}"));
-        let o = hisrig(&[
-            "sweep",
-            "--config",
-            cfg.to_str().unwrap(),
-            "--motion",
-            "roll",
-            "--freqs",
-            "2",
-            "--cycles",
-            "1",
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
-        if o.status.code() == Some(4) && attempt < 3 && machine_stalled(&stdout) {
-            eprintln!("attempt {attempt}: the machine stalled and the run faulted safely; repeating\n{stdout}");
-            continue;
-        }
-        assert!(
-            o.status.success(),
-            "{stdout}\n{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        break (out, stdout);
-    };
+    let (out, stdout) = sweep_until_not_stalled(
+        dir.path(),
+        &["--motion", "roll", "--freqs", "2", "--cycles", "1"],
+    );
     assert!(stdout.contains("run: Completed"), "{stdout}");
     assert!(stdout.contains("wake-up latency: p50"), "{stdout}");
     assert!(stdout.contains("(0 dropped)"), "{stdout}");
@@ -100,17 +61,6 @@ fn a_short_sweep_runs_safely_and_is_recorded() {
         );
     }
     assert!(out.join("config.toml").exists());
-}
-
-/// Whether the run's wake-up latency shows a stall beyond the tolerant timeouts.
-fn machine_stalled(stdout: &str) -> bool {
-    stdout
-        .lines()
-        .find(|l| l.starts_with("wake-up latency"))
-        .and_then(|l| l.split("max ").nth(1))
-        .and_then(|m| m.split_whitespace().next())
-        .and_then(|us| us.parse::<f64>().ok())
-        .is_some_and(|us| us > 90_000.0)
 }
 
 #[test]

@@ -38,6 +38,7 @@ fn hysteresis(dir: &Path, result: &SweepResult) -> anyhow::Result<()> {
                     label: freq_label(c.freq_hz),
                     x: cyc.iter().map(|s| s.input.strokes.z_l_m * 1e3).collect(),
                     y: cyc.iter().map(|s| -s.output.f_l_n / 1e3).collect(),
+                    ..Default::default()
                 }
             })
             .collect();
@@ -84,6 +85,7 @@ fn first_cycle(dir: &Path, result: &SweepResult) -> anyhow::Result<()> {
                         label: m.name().into(),
                         x: cyc.iter().map(|s| (s.input.segment_t_s - t0) * f).collect(),
                         y: cyc.iter().map(|s| -s.output.f_l_n / 1e3).collect(),
+                        ..Default::default()
                     })
                 })
                 .collect();
@@ -142,6 +144,7 @@ fn dynamic_stiffness(dir: &Path, result: &SweepResult) -> anyhow::Result<()> {
                         label: m.name().into(),
                         x: cs.iter().map(|c| c.freq_hz).collect(),
                         y: cs.iter().map(|c| pick(c)).collect(),
+                        ..Default::default()
                     }
                 })
                 .collect(),

@@ -39,6 +39,8 @@ pub struct Sample {
     pub segment: u32,
     /// Excitation frequency of the present segment, hertz (0 when none).
     pub freq_hz: f64,
+    /// Time into the present segment of the test program, seconds (`NaN` when none).
+    pub segment_t_s: f64,
     /// How late the loop woke up against its deadline this cycle, seconds.
     pub wake_latency_s: f64,
     /// Time the loop spent computing this cycle, seconds.
@@ -70,6 +72,7 @@ impl Sample {
             measured_force_n: [f64::NAN; 2],
             feedback_age_s: [f64::NAN; 2],
             pressures_pa: [f64::NAN; 6],
+            segment_t_s: f64::NAN,
             ..Sample::default()
         }
     }

@@ -136,6 +136,7 @@ pub const STATE: Topic = Topic {
         f("motion_name", S, "motion of the present segment, name"),
         f("segment", I, "index of the test program's present segment"),
         f("freq_hz", N, "excitation frequency of the present segment, Hz"),
+        f("segment_t_s", N, "time into the present segment of the test program, s"),
     ],
 };
 
@@ -408,6 +409,8 @@ struct StateMsg {
     segment: u32,
     #[serde(skip_serializing_if = "not_finite")]
     freq_hz: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    segment_t_s: f64,
 }
 
 #[derive(Serialize)]
@@ -502,6 +505,7 @@ pub fn sample_json(index: usize, s: &Sample, backlog: u64, out: &mut Vec<u8>) {
                 motion_name: motion_name(s.motion),
                 segment: s.segment,
                 freq_hz: s.freq_hz,
+                segment_t_s: s.segment_t_s,
             },
         ),
         _ => serde_json::to_writer(

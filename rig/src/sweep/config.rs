@@ -95,10 +95,15 @@ impl RigConfig {
     pub fn load(path: &Path) -> Result<RigConfig, ConfigError> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| ConfigError(format!("--config {}: cannot read: {e}", path.display())))?;
-        let cfg: RigConfig = toml::from_str(&text)
-            .map_err(|e| ConfigError(format!("--config {}: {e}", path.display())))?;
-        cfg.validate()
-            .map_err(|e| ConfigError(format!("--config {}: {}", path.display(), e.0)))?;
+        RigConfig::from_toml_str(&text)
+            .map_err(|e| ConfigError(format!("--config {}: {}", path.display(), e.0)))
+    }
+
+    /// Parses and validates the text of a rig config (a file, or the copy a recording
+    /// keeps in its `config` metadata).
+    pub fn from_toml_str(text: &str) -> Result<RigConfig, ConfigError> {
+        let cfg: RigConfig = toml::from_str(text).map_err(|e| ConfigError(e.to_string()))?;
+        cfg.validate()?;
         Ok(cfg)
     }
 

@@ -25,6 +25,7 @@ use task::{Outcome, Shared, SweepTask};
 
 use crate::cli::{CliError, SweepCliArgs};
 use crate::record::{self, RecorderConfig};
+use crate::report;
 use crate::rt::{cycle, sched};
 use crate::run_dir;
 
@@ -235,6 +236,18 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
         summary.path.display(),
         dropped
     );
+    match report::write(&mcap_path, &out) {
+        Ok(r) => {
+            report::print_characterisation(&r);
+            report::print_events(&r);
+            println!("report: {}", out.join("report.md").display());
+        }
+        // The run and its recording stand without the report: say so, keep the exit code.
+        Err(e) => eprintln!(
+            "warning: no report written ({e:#}); retry with `hisrig report {}`",
+            mcap_path.display()
+        ),
+    }
     println!("run folder: {}", out.display());
     match outcome {
         Outcome::Completed => Ok(()),

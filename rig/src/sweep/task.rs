@@ -76,8 +76,13 @@ enum Phase {
     Arming { since_s: f64 },
     /// Armed: waiting for the device to report enabled, then Start.
     Starting { since_s: f64 },
-    /// The program runs from `start_s` (loop time).
-    Running { start_s: f64 },
+    /// The program runs; this is its `tick`-th cycle (program time = tick / rate).
+    ///
+    /// Program time advances one period per tick, not with the wall clock: after a
+    /// stall of the machine the motion resumes where it was instead of jumping ahead
+    /// (a jump of half a period at 3 Hz once asked for 0.3 m/s in 12 ms and tripped
+    /// the force limit).
+    Running { tick: u64 },
     /// A stop was requested (end of program or interrupt); waiting for Idle.
     Stopping { outcome: Outcome },
     /// A fault or e-stop: waiting for the safe stop to finish.
@@ -100,8 +105,9 @@ pub struct SweepTask {
     rate_hz: f64,
     last_setpoints: [ActuatorSetpoint; 2],
     halt_cycles: u64,
-    /// The program's present motion code, segment and frequency (for the sample).
-    current: (u8, u32, f64),
+    /// The program's present motion code, segment, frequency and time into the
+    /// segment (for the sample).
+    current: (u8, u32, f64, f64),
 }
 
 impl SweepTask {
@@ -125,7 +131,7 @@ impl SweepTask {
             rate_hz,
             last_setpoints: [ActuatorSetpoint::default(); 2],
             halt_cycles,
-            current: (0, 0, 0.0),
+            current: (0, 0, 0.0, f64::NAN),
         }
     }
 
@@ -211,7 +217,7 @@ impl SweepTask {
                         outcome: Outcome::Interrupted,
                     }
                 } else if self.supervisor.request(Request::Start).is_ok() {
-                    Phase::Running { start_s: now }
+                    Phase::Running { tick: 0 }
                 } else if now - since_s > ARM_TIMEOUT_S {
                     let _ = self.supervisor.request(Request::Stop);
                     Phase::Stopping {
@@ -221,15 +227,20 @@ impl SweepTask {
                     self.phase
                 }
             }
-            Phase::Running { start_s } => {
-                let tp = now - start_s;
+            Phase::Running { tick } => {
+                let tp = tick as f64 / self.rate_hz;
                 match self.program.sample(tp) {
                     Some(s) if !stop => {
                         let st = s.signal.strokes;
                         requested = [st.z_l_m, st.z_r_m];
                         // Segments numbered across the parts, so each (motion, frequency) is one.
                         let segment = (s.part * 1000 + s.signal.segment) as u32;
-                        self.current = (motion_code(s.motion), segment, s.signal.freq_hz);
+                        self.current = (
+                            motion_code(s.motion),
+                            segment,
+                            s.signal.freq_hz,
+                            s.signal.segment_t_s,
+                        );
                         self.shared
                             .program_us
                             .store((tp * 1e6) as u64, Ordering::Relaxed);
@@ -239,7 +250,7 @@ impl SweepTask {
                         self.shared
                             .freq_bits
                             .store(s.signal.freq_hz.to_bits(), Ordering::Relaxed);
-                        self.phase
+                        Phase::Running { tick: tick + 1 }
                     }
                     other => {
                         let _ = self.supervisor.request(Request::Stop);
@@ -344,7 +355,7 @@ impl Task for SweepTask {
             s.device_faults = st.value.faults.0;
         }
         if let Phase::Running { .. } = self.phase {
-            (s.motion, s.segment, s.freq_hz) = self.current;
+            (s.motion, s.segment, s.freq_hz, s.segment_t_s) = self.current;
         }
         s.wake_latency_s = t.wake_latency_s;
         s.compute_s = t.last_compute_s;

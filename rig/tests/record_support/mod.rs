@@ -68,6 +68,7 @@ pub fn synth(cycle: u64) -> Sample {
         motion: 1,
         segment: (cycle / 2000) as u32,
         freq_hz: 1.5,
+        segment_t_s: (cycle % 2000) as f64 * 1e-3,
         wake_latency_s: 1e-5 * (cycle % 7) as f64,
         compute_s: 2e-5 + 1e-7 * (cycle % 13) as f64,
         overruns: cycle / 10_000,
@@ -238,6 +239,7 @@ pub fn assert_message_matches(topic: &str, msg: &Value, s: &Sample) {
             assert_eq!(msg["motion_name"], "roll");
             assert_eq!(msg["segment"].as_u64(), Some(s.segment as u64));
             same("freq_hz", s.freq_hz);
+            same("segment_t_s", s.segment_t_s);
         }
         "/loop/timing" => {
             same("wake_latency_s", s.wake_latency_s);

@@ -1,0 +1,271 @@
+//! The characterisation of a recorded run: which cycles to analyse for each motion
+//! and frequency, the measured figures, and the HIS model's figures for the same
+//! measured motion.
+
+use hisrig_model::characterise::{characterise_cycle, CycleCharacteristics};
+use hisrig_model::his::{HisModel, HisParams};
+use hisrig_model::signals::Motion;
+use hisrig_model::Strokes;
+
+use super::log::CycleRow;
+use crate::sweep::program::{Part, Program};
+
+/// Analysis points per octave of a chirp.
+pub const CHIRP_POINTS_PER_OCTAVE: f64 = 3.0;
+
+/// The two cylinders, in the order of the recorded pairs.
+pub const CYLINDERS: [&str; 2] = ["left", "right"];
+
+/// One analysed cycle of one motion and frequency.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Analysed {
+    /// Roll or heave.
+    pub motion: Motion,
+    /// Frequency (Hz).
+    pub freq_hz: f64,
+    /// Rows of the analysed cycle (indices into the log's rows).
+    pub rows: std::ops::Range<usize>,
+    /// Measured, per cylinder `[left, right]` (applied force = minus the rod force).
+    pub measured: [Result<CycleCharacteristics, String>; 2],
+    /// The HIS model driven by the measured positions, per cylinder.
+    pub model: [Result<CycleCharacteristics, String>; 2],
+}
+
+/// A motion and frequency of the program that the recording does not cover.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Missing {
+    /// Roll or heave.
+    pub motion: Motion,
+    /// Frequency (Hz).
+    pub freq_hz: f64,
+    /// Why.
+    pub reason: String,
+}
+
+/// The whole characterisation.
+#[derive(Debug, Clone, Default)]
+pub struct Characterisation {
+    /// Analysed cycles, in program order.
+    pub cycles: Vec<Analysed>,
+    /// What the program had but the recording lacks (a run stopped early).
+    pub missing: Vec<Missing>,
+    /// Model forces for every row, `[left, right]` rod forces (N; `NaN` before the
+    /// first measurement).
+    pub model_force_n: Vec<[f64; 2]>,
+}
+
+/// A window of the program to analyse: rows whose `segment` is `segment` and whose
+/// segment time lies in `[from_s, to_s]`.
+struct Window {
+    motion: Motion,
+    freq_hz: f64,
+    segment: u32,
+    from_s: f64,
+    to_s: f64,
+}
+
+fn windows(program: &Program, dt_s: f64) -> Vec<Window> {
+    let mut out = Vec::new();
+    for (p, part) in program.parts.iter().enumerate() {
+        let base = (p * 1000) as u32;
+        match part {
+            Part::Stepped(s) => {
+                for (i, seg) in s.segments().iter().enumerate() {
+                    let period = 1.0 / seg.freq_hz;
+                    // The last full-amplitude cycle, with a few samples of slack before
+                    // it so its exact start can be interpolated from the measurement
+                    // times (which trail the loop's by the feedback's age).
+                    out.push(Window {
+                        motion: s.motion(),
+                        freq_hz: seg.freq_hz,
+                        segment: base + i as u32,
+                        from_s: seg.steady_end_s - period - 3.0 * dt_s,
+                        to_s: seg.steady_end_s,
+                    });
+                }
+            }
+            Part::Chirp(motion, c) => {
+                let (f0, f1) = c.freqs_hz();
+                let (lo, hi) = (f0.min(f1), f0.max(f1));
+                let octaves = (hi / lo).log2();
+                let n = (octaves * CHIRP_POINTS_PER_OCTAVE).floor() as usize;
+                for k in 0..=n {
+                    let f = lo * 2f64.powf(k as f64 / CHIRP_POINTS_PER_OCTAVE);
+                    let Some(t) = c.time_at_freq_s(f) else {
+                        continue;
+                    };
+                    let half = 0.5 / f;
+                    use hisrig_model::signals::Excitation;
+                    // Only cycles entirely at full amplitude.
+                    if t - half < c.fade_s() || t + half > c.duration_s() - c.fade_s() {
+                        continue;
+                    }
+                    out.push(Window {
+                        motion: *motion,
+                        freq_hz: f,
+                        segment: base,
+                        from_s: t - half - 3.0 * dt_s,
+                        to_s: t + half,
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Rows carrying a fresh measurement of `side`: its time of measurement advances
+/// (a row that reused the previous cycle's feedback adds nothing) and the values are
+/// finite.
+fn fresh(rows: &[CycleRow], side: usize, force: impl Fn(usize) -> f64) -> Vec<usize> {
+    let mut out = Vec::with_capacity(rows.len());
+    let mut last = f64::NEG_INFINITY;
+    for (i, r) in rows.iter().enumerate() {
+        let t = r.measured_at_s(side);
+        if t.is_finite() && t > last && r.position_m[side].is_finite() && force(i).is_finite() {
+            out.push(i);
+            last = t;
+        }
+    }
+    out
+}
+
+/// Runs the HIS model along the measured positions (at their times of measurement,
+/// velocities from central differences), one step per fresh measurement: the model's
+/// answer to the motion the unit really made. Rows without a fresh measurement hold
+/// the previous force, as the measurement does.
+pub fn model_forces(params: &HisParams, rows: &[CycleRow]) -> Result<Vec<[f64; 2]>, String> {
+    let mut model = HisModel::new(params).map_err(|e| e.to_string())?;
+    let mut out = vec![[f64::NAN; 2]; rows.len()];
+    let idx = fresh(rows, 0, |i| rows[i].position_m[1]);
+    if idx.is_empty() {
+        return Ok(out);
+    }
+    let t = |k: usize| rows[idx[k]].measured_at_s(0);
+    let strokes_at = |k: usize| -> Strokes {
+        // Central difference where both neighbours exist, one-sided at the ends.
+        let (a, b) = (k.saturating_sub(1), (k + 1).min(idx.len() - 1));
+        let span = t(b) - t(a);
+        let v = |side: usize| {
+            if span > 0.0 {
+                (rows[idx[b]].position_m[side] - rows[idx[a]].position_m[side]) / span
+            } else {
+                0.0
+            }
+        };
+        let r = &rows[idx[k]];
+        Strokes {
+            z_l_m: r.position_m[0],
+            z_r_m: r.position_m[1],
+            v_l_m_s: v(0),
+            v_r_m_s: v(1),
+        }
+    };
+    model.reset_at(Strokes {
+        v_l_m_s: 0.0,
+        v_r_m_s: 0.0,
+        ..strokes_at(0)
+    });
+    let mut force = {
+        let o = model.last_output();
+        [o.f_l_n, o.f_r_n]
+    };
+    let mut next = 0;
+    for (i, slot) in out.iter_mut().enumerate().skip(idx[0]) {
+        if next < idx.len() && idx[next] == i {
+            if next > 0 {
+                let o = model.step(strokes_at(next), t(next) - t(next - 1));
+                force = [o.f_l_n, o.f_r_n];
+            }
+            next += 1;
+        }
+        *slot = force;
+    }
+    Ok(out)
+}
+
+/// Characterises one cycle of one side from its fresh measurements (`time_side`: whose
+/// time of measurement to use).
+fn characterise(
+    rows: &[CycleRow],
+    force_n: impl Fn(usize) -> f64,
+    side: usize,
+    time_side: usize,
+    freq_hz: f64,
+) -> Result<CycleCharacteristics, String> {
+    let idx = fresh(rows, time_side, |i| force_n(i) + rows[i].position_m[side]);
+    // Missing feedback in the cycle would bias the first harmonic: allow a few.
+    if idx.len() + rows.len() / 20 < rows.len() {
+        return Err(format!(
+            "{} of {} cycles without fresh feedback",
+            rows.len() - idx.len(),
+            rows.len()
+        ));
+    }
+    let t: Vec<f64> = idx
+        .iter()
+        .map(|&i| rows[i].measured_at_s(time_side))
+        .collect();
+    let z: Vec<f64> = idx.iter().map(|&i| rows[i].position_m[side]).collect();
+    let f: Vec<f64> = idx.iter().map(|&i| -force_n(i)).collect();
+    characterise_cycle(&t, &z, &f, freq_hz).map_err(|e| e.to_string())
+}
+
+/// Characterises every complete motion and frequency of `program` found in `rows`,
+/// measured and as the model predicts it for the same measured motion.
+pub fn analyse(
+    program: &Program,
+    params: &HisParams,
+    rows: &[CycleRow],
+    rate_hz: f64,
+) -> Result<Characterisation, String> {
+    let model_force_n = model_forces(params, rows)?;
+    let dt = 1.0 / rate_hz;
+    let mut out = Characterisation::default();
+    for w in windows(program, dt) {
+        // Rows of this window, in order (the program's rows are contiguous).
+        let sel: Vec<usize> = (0..rows.len())
+            .filter(|&i| {
+                let r = &rows[i];
+                r.segment == w.segment
+                    && r.motion != 0
+                    && r.segment_t_s >= w.from_s - 1e-9
+                    && r.segment_t_s <= w.to_s + 1e-9
+            })
+            .collect();
+        let covered = match (sel.first(), sel.last()) {
+            (Some(&a), Some(&b)) => {
+                rows[a].segment_t_s <= w.from_s + dt + 1e-9
+                    && rows[b].segment_t_s >= w.to_s - dt - 1e-9
+                    && b + 1 - a == sel.len()
+            }
+            _ => false,
+        };
+        if !covered {
+            out.missing.push(Missing {
+                motion: w.motion,
+                freq_hz: w.freq_hz,
+                reason: if sel.is_empty() {
+                    "not reached (the run ended before)".into()
+                } else {
+                    "cycle not complete in the recording".into()
+                },
+            });
+            continue;
+        }
+        let range = sel[0]..sel[sel.len() - 1] + 1;
+        let cyc = &rows[range.clone()];
+        let mf = &model_force_n[range.clone()];
+        let measured = [0, 1].map(|s| characterise(cyc, |i| cyc[i].force_n[s], s, s, w.freq_hz));
+        let model = [0, 1].map(|s| characterise(cyc, |i| mf[i][s], s, 0, w.freq_hz));
+        out.cycles.push(Analysed {
+            motion: w.motion,
+            freq_hz: w.freq_hz,
+            rows: range,
+            measured,
+            model,
+        });
+    }
+    out.model_force_n = model_force_n;
+    Ok(out)
+}

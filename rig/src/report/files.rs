@@ -1,0 +1,226 @@
+//! The report's data files: `summary.csv`, `events.csv` and the readable `report.md`.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::Context;
+use hisrig_model::characterise::CycleCharacteristics;
+use serde::Serialize;
+
+use super::analysis::CYLINDERS;
+use super::Report;
+
+#[derive(Serialize)]
+struct SummaryRow {
+    motion: &'static str,
+    freq_hz: f64,
+    cylinder: &'static str,
+    amplitude_m: f64,
+    peak_force_n: f64,
+    k_storage_n_per_m: f64,
+    k_loss_n_per_m: f64,
+    loss_angle_deg: f64,
+    energy_per_cycle_j: f64,
+    model_peak_force_n: f64,
+    model_k_storage_n_per_m: f64,
+    model_k_loss_n_per_m: f64,
+    model_loss_angle_deg: f64,
+    model_energy_per_cycle_j: f64,
+    note: String,
+}
+
+const NAN_CYCLE: CycleCharacteristics = CycleCharacteristics {
+    freq_hz: f64::NAN,
+    amplitude_m: f64::NAN,
+    peak_force_n: f64::NAN,
+    k_storage_n_per_m: f64::NAN,
+    k_loss_n_per_m: f64::NAN,
+    loss_angle_deg: f64::NAN,
+    energy_per_cycle_j: f64::NAN,
+};
+
+/// Writes `summary.csv`, `events.csv` and `report.md` into `dir`.
+pub fn write_all(dir: &Path, r: &Report) -> anyhow::Result<()> {
+    write_summary(&dir.join("summary.csv"), r)?;
+    write_events(&dir.join("events.csv"), r)?;
+    let md = dir.join("report.md");
+    std::fs::write(&md, markdown(r)).with_context(|| format!("cannot write {}", md.display()))?;
+    Ok(())
+}
+
+fn write_summary(path: &Path, r: &Report) -> anyhow::Result<()> {
+    let mut w = csv::Writer::from_path(path)
+        .with_context(|| format!("cannot create {}", path.display()))?;
+    for c in &r.characterisation.cycles {
+        for (side, cylinder) in CYLINDERS.iter().enumerate() {
+            let (m, m_err) = split(&c.measured[side]);
+            let (p, p_err) = split(&c.model[side]);
+            let note = [
+                m_err.map(|e| format!("measured: {e}")),
+                p_err.map(|e| format!("model: {e}")),
+            ]
+            .into_iter()
+            .flatten()
+            .collect::<Vec<_>>()
+            .join("; ");
+            w.serialize(SummaryRow {
+                motion: c.motion.name(),
+                freq_hz: c.freq_hz,
+                cylinder,
+                amplitude_m: m.amplitude_m,
+                peak_force_n: m.peak_force_n,
+                k_storage_n_per_m: m.k_storage_n_per_m,
+                k_loss_n_per_m: m.k_loss_n_per_m,
+                loss_angle_deg: m.loss_angle_deg,
+                energy_per_cycle_j: m.energy_per_cycle_j,
+                model_peak_force_n: p.peak_force_n,
+                model_k_storage_n_per_m: p.k_storage_n_per_m,
+                model_k_loss_n_per_m: p.k_loss_n_per_m,
+                model_loss_angle_deg: p.loss_angle_deg,
+                model_energy_per_cycle_j: p.energy_per_cycle_j,
+                note,
+            })
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        }
+    }
+    w.flush()
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+fn split(r: &Result<CycleCharacteristics, String>) -> (CycleCharacteristics, Option<&str>) {
+    match r {
+        Ok(c) => (*c, None),
+        Err(e) => (NAN_CYCLE, Some(e.as_str())),
+    }
+}
+
+fn write_events(path: &Path, r: &Report) -> anyhow::Result<()> {
+    let mut w = csv::Writer::from_path(path)
+        .with_context(|| format!("cannot create {}", path.display()))?;
+    w.write_record(["t_s", "cycle", "kind", "text"])
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    for e in &r.log.events {
+        w.write_record([
+            format!("{:.6}", e.t_s),
+            e.cycle.to_string(),
+            e.kind.clone(),
+            e.text.clone(),
+        ])
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    w.flush()
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+fn us(s: f64) -> String {
+    format!("{:.1}", s * 1e6)
+}
+
+/// The report as Markdown: what was run, the characterisation, timing and events.
+pub fn markdown(r: &Report) -> String {
+    let mut s = String::new();
+    let log = &r.log;
+    let meta = |rec: &str, key: &str| log.meta(rec, key).unwrap_or("?").to_string();
+    let _ = writeln!(s, "# hisrig run report\n");
+    let _ = writeln!(s, "- recording: `{}`", r.source.display());
+    let _ = writeln!(s, "- command: `{}`", meta("hisrig", "command"));
+    let _ = writeln!(
+        s,
+        "- hisrig {} on host `{}`",
+        meta("hisrig", "version"),
+        meta("hisrig", "host")
+    );
+    let _ = writeln!(s, "- outcome: {}", r.outcome);
+    if let Some(d) = &log.damaged {
+        let _ = writeln!(
+            s,
+            "- **the recording is damaged or cut short** (read up to it): {d}"
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n## Characterisation\n\nFrom the measured positions and forces (applied force = minus the \
+         rod force the load cell reads), first harmonic over the last full-amplitude cycle of each \
+         frequency (for a chirp, one cycle around each analysis frequency). The model columns are the \
+         numerical HIS model driven by the same measured positions. All rows, both cylinders: \
+         `summary.csv`; loops: `hysteresis.png`; against frequency: `dynamic_stiffness.png`.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| motion | freq Hz | cylinder | amplitude mm | peak kN | K' kN/mm (model) | K'' kN/mm (model) | loss angle deg (model) |"
+    );
+    let _ = writeln!(s, "|---|---:|---|---:|---:|---:|---:|---:|");
+    for c in &r.characterisation.cycles {
+        for (side, cylinder) in CYLINDERS.iter().enumerate() {
+            let (m, _) = split(&c.measured[side]);
+            let (p, _) = split(&c.model[side]);
+            let _ = writeln!(
+                s,
+                "| {} | {:.3} | {} | {:.3} | {:.2} | {:.3} ({:.3}) | {:.3} ({:.3}) | {:.1} ({:.1}) |",
+                c.motion,
+                c.freq_hz,
+                cylinder,
+                m.amplitude_m * 1e3,
+                m.peak_force_n / 1e3,
+                m.k_storage_n_per_m / 1e6,
+                p.k_storage_n_per_m / 1e6,
+                m.k_loss_n_per_m / 1e6,
+                p.k_loss_n_per_m / 1e6,
+                m.loss_angle_deg,
+                p.loss_angle_deg
+            );
+        }
+    }
+    for m in &r.characterisation.missing {
+        let _ = writeln!(s, "\n- {} {:.3} Hz: {}", m.motion, m.freq_hz, m.reason);
+    }
+    let t = &r.timing;
+    let _ = writeln!(s, "\n## Loop timing\n");
+    let _ = writeln!(s, "| | p50 us | p99 us | p99.9 us | max us |");
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|");
+    for (name, x) in [
+        ("wake-up latency", &t.wake_latency),
+        ("compute", &t.compute),
+    ] {
+        let _ = writeln!(
+            s,
+            "| {name} | {} | {} | {} | {} |",
+            us(x.p50_s),
+            us(x.p99_s),
+            us(x.p999_s),
+            us(x.max_s)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n- cycles recorded: {}; missing between first and last: {}; recorder queue drops: {}",
+        t.cycles, t.missing_cycles, t.queue_full_drops
+    );
+    let _ = writeln!(s, "- deadline overruns: {}", t.overruns);
+    let _ = writeln!(
+        s,
+        "- CAN frames accepted {}, refused {}, lost {}; sends refused by a full queue {}",
+        t.rx_accepted, t.rx_refused, t.rx_lost, t.tx_queue_full
+    );
+    let _ = writeln!(s, "- over time: `timing.png`");
+    let _ = writeln!(s, "\n## Safety and run events\n");
+    if log.events.is_empty() {
+        let _ = writeln!(s, "none recorded");
+    } else {
+        let _ = writeln!(s, "| t s | cycle | kind | text |");
+        let _ = writeln!(s, "|---:|---:|---|---|");
+        for e in &log.events {
+            let _ = writeln!(
+                s,
+                "| {:.3} | {} | {} | {} |",
+                e.t_s,
+                e.cycle,
+                e.kind,
+                e.text.replace('|', "/")
+            );
+        }
+    }
+    s
+}

@@ -1,0 +1,349 @@
+//! Reading a run's MCAP recording back into one row per control cycle, its events
+//! and its metadata: the input of the report.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+use mcap::read::{ChunkFlattener, Options};
+use mcap::records::Record;
+use serde::Deserialize;
+
+use crate::record::topics;
+
+/// One control cycle, joined from the per-cycle topics. Quantities the recording
+/// left out (no feedback yet, a topic missing for this cycle) are `NaN`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleRow {
+    /// Cycle number since the loop started.
+    pub cycle: u64,
+    /// Loop time (s).
+    pub t_s: f64,
+    /// Setpoints sent, `[left, right]` (m).
+    pub setpoint_m: [f64; 2],
+    /// Measured positions, `[left, right]` (m).
+    pub position_m: [f64; 2],
+    /// Measured rod forces, `[left, right]` (N).
+    pub force_n: [f64; 2],
+    /// Age of that feedback when the cycle used it, `[left, right]` (s).
+    pub feedback_age_s: [f64; 2],
+    /// Run state code.
+    pub run_state: u8,
+    /// Motion code of the program's present segment (0 none, 1 roll, 2 heave).
+    pub motion: u8,
+    /// The program's segment number (part x 1000 + segment).
+    pub segment: u32,
+    /// Excitation frequency (Hz).
+    pub freq_hz: f64,
+    /// Time into the program's segment (s).
+    pub segment_t_s: f64,
+    /// Wake-up latency (s).
+    pub wake_latency_s: f64,
+    /// Compute time (s).
+    pub compute_s: f64,
+    /// Deadline overruns so far.
+    pub overruns: u64,
+    /// CAN frames accepted so far.
+    pub rx_accepted: u64,
+    /// CAN frames refused so far.
+    pub rx_refused: u64,
+    /// CAN frames lost so far.
+    pub rx_lost: u64,
+    /// Sends refused by a full transmit queue so far.
+    pub tx_queue_full: u64,
+    /// Samples the recorder queue refused so far.
+    pub queue_full_drops: u64,
+}
+
+impl CycleRow {
+    /// When the feedback of `side` used in this cycle was received (loop time, s):
+    /// the instant its position and force belong to, give or take the bus latency.
+    pub fn measured_at_s(&self, side: usize) -> f64 {
+        self.t_s - self.feedback_age_s[side]
+    }
+
+    fn empty(cycle: u64) -> Self {
+        let nan = f64::NAN;
+        CycleRow {
+            cycle,
+            t_s: nan,
+            setpoint_m: [nan; 2],
+            position_m: [nan; 2],
+            force_n: [nan; 2],
+            feedback_age_s: [nan; 2],
+            run_state: 0,
+            motion: 0,
+            segment: 0,
+            freq_hz: nan,
+            segment_t_s: nan,
+            wake_latency_s: nan,
+            compute_s: nan,
+            overruns: 0,
+            rx_accepted: 0,
+            rx_refused: 0,
+            rx_lost: 0,
+            tx_queue_full: 0,
+            queue_full_drops: 0,
+        }
+    }
+}
+
+/// One `/safety/events` message.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct EventRow {
+    /// Cycle of the event.
+    pub cycle: u64,
+    /// Loop time (s).
+    #[serde(default = "nan")]
+    pub t_s: f64,
+    /// Kind name (`state_change`, `fault`, ...).
+    pub kind: String,
+    /// What happened.
+    pub text: String,
+}
+
+/// A recording, read back.
+#[derive(Debug, Clone, Default)]
+pub struct RunLog {
+    /// Metadata records by name.
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// One row per recorded cycle, in cycle order.
+    pub rows: Vec<CycleRow>,
+    /// Events in recording order.
+    pub events: Vec<EventRow>,
+    /// Set when the file ends early or is damaged: what was wrong (everything before it
+    /// was read).
+    pub damaged: Option<String>,
+}
+
+/// Why a recording cannot be read at all.
+#[derive(Debug, thiserror::Error)]
+pub enum LogError {
+    /// The file cannot be read.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Not an MCAP file, or not one hisrig wrote.
+    #[error("{path} is not a hisrig recording: {reason}")]
+    NotARecording {
+        /// The file.
+        path: String,
+        /// What is missing.
+        reason: String,
+    },
+}
+
+fn nan() -> f64 {
+    f64::NAN
+}
+
+#[derive(Deserialize)]
+struct SetpointMsg {
+    cycle: u64,
+    #[serde(default = "nan")]
+    t_s: f64,
+    #[serde(default = "nan")]
+    setpoint_left_m: f64,
+    #[serde(default = "nan")]
+    setpoint_right_m: f64,
+}
+
+#[derive(Deserialize)]
+struct MeasuredMsg {
+    cycle: u64,
+    #[serde(default = "nan")]
+    position_left_m: f64,
+    #[serde(default = "nan")]
+    position_right_m: f64,
+    #[serde(default = "nan")]
+    force_left_n: f64,
+    #[serde(default = "nan")]
+    force_right_n: f64,
+    #[serde(default = "nan")]
+    feedback_age_left_s: f64,
+    #[serde(default = "nan")]
+    feedback_age_right_s: f64,
+}
+
+#[derive(Deserialize)]
+struct StateMsg {
+    cycle: u64,
+    #[serde(default)]
+    run_state: u8,
+    #[serde(default)]
+    motion: u8,
+    #[serde(default)]
+    segment: u32,
+    #[serde(default = "nan")]
+    freq_hz: f64,
+    #[serde(default = "nan")]
+    segment_t_s: f64,
+}
+
+#[derive(Deserialize)]
+struct TimingMsg {
+    cycle: u64,
+    #[serde(default = "nan")]
+    wake_latency_s: f64,
+    #[serde(default = "nan")]
+    compute_s: f64,
+    #[serde(default)]
+    overruns: u64,
+    #[serde(default)]
+    rx_accepted: u64,
+    #[serde(default)]
+    rx_refused: u64,
+    #[serde(default)]
+    rx_lost: u64,
+    #[serde(default)]
+    tx_queue_full: u64,
+    #[serde(default)]
+    queue_full_drops: u64,
+}
+
+#[derive(Clone, Copy)]
+enum Kind {
+    Setpoint,
+    Measured,
+    State,
+    Timing,
+    Events,
+    Other,
+}
+
+impl RunLog {
+    /// Reads `path`. A file cut short (a killed run) is read up to the damage, which
+    /// is reported in [`RunLog::damaged`]; only a file that is not a recording at all
+    /// is an error.
+    pub fn read(path: &Path) -> Result<RunLog, LogError> {
+        let name = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|source| LogError::Io {
+            path: name.clone(),
+            source,
+        })?;
+        let not_rec = |reason: String| LogError::NotARecording {
+            path: name.clone(),
+            reason,
+        };
+        let records = ChunkFlattener::new_with_options(&bytes, Options::IgnoreEndMagic.into())
+            .map_err(|e| not_rec(e.to_string()))?;
+        let mut log = RunLog::default();
+        let mut channels: HashMap<u16, Kind> = HashMap::new();
+        let mut rows: HashMap<u64, CycleRow> = HashMap::new();
+        let mut saw_header = false;
+        for (i, record) in records.enumerate() {
+            let record = match record {
+                Ok(r) => r,
+                Err(e) if i == 0 => return Err(not_rec(e.to_string())),
+                Err(e) => {
+                    log.damaged = Some(e.to_string());
+                    break;
+                }
+            };
+            match record {
+                Record::Header(_) => saw_header = true,
+                Record::Metadata(m) => {
+                    log.metadata.insert(m.name, m.metadata);
+                }
+                Record::Channel(c) => {
+                    let kind = match c.topic.as_str() {
+                        t if t == topics::SETPOINT.topic => Kind::Setpoint,
+                        t if t == topics::MEASURED.topic => Kind::Measured,
+                        t if t == topics::STATE.topic => Kind::State,
+                        t if t == topics::TIMING.topic => Kind::Timing,
+                        t if t == topics::EVENTS.topic => Kind::Events,
+                        _ => Kind::Other,
+                    };
+                    channels.insert(c.id, kind);
+                }
+                Record::Message { header, data } => {
+                    let kind = channels.get(&header.channel_id).copied();
+                    if let Err(e) = log.take(kind, &data, &mut rows) {
+                        log.damaged = Some(format!(
+                            "message at {} ns does not match its schema: {e}",
+                            header.log_time
+                        ));
+                        break;
+                    }
+                }
+                _ => {}
+            }
+        }
+        if !saw_header {
+            return Err(not_rec("no MCAP header".into()));
+        }
+        if channels.is_empty() {
+            return Err(not_rec("no channels (not written by hisrig sweep?)".into()));
+        }
+        let mut rows: Vec<CycleRow> = rows.into_values().collect();
+        rows.sort_by_key(|r| r.cycle);
+        log.rows = rows;
+        Ok(log)
+    }
+
+    fn take(
+        &mut self,
+        kind: Option<Kind>,
+        data: &[u8],
+        rows: &mut HashMap<u64, CycleRow>,
+    ) -> Result<(), serde_json::Error> {
+        match kind {
+            Some(Kind::Setpoint) => {
+                let m: SetpointMsg = serde_json::from_slice(data)?;
+                let r = rows
+                    .entry(m.cycle)
+                    .or_insert_with(|| CycleRow::empty(m.cycle));
+                r.t_s = m.t_s;
+                r.setpoint_m = [m.setpoint_left_m, m.setpoint_right_m];
+            }
+            Some(Kind::Measured) => {
+                let m: MeasuredMsg = serde_json::from_slice(data)?;
+                let r = rows
+                    .entry(m.cycle)
+                    .or_insert_with(|| CycleRow::empty(m.cycle));
+                r.position_m = [m.position_left_m, m.position_right_m];
+                r.force_n = [m.force_left_n, m.force_right_n];
+                r.feedback_age_s = [m.feedback_age_left_s, m.feedback_age_right_s];
+            }
+            Some(Kind::State) => {
+                let m: StateMsg = serde_json::from_slice(data)?;
+                let r = rows
+                    .entry(m.cycle)
+                    .or_insert_with(|| CycleRow::empty(m.cycle));
+                r.run_state = m.run_state;
+                r.motion = m.motion;
+                r.segment = m.segment;
+                r.freq_hz = m.freq_hz;
+                r.segment_t_s = m.segment_t_s;
+            }
+            Some(Kind::Timing) => {
+                let m: TimingMsg = serde_json::from_slice(data)?;
+                let r = rows
+                    .entry(m.cycle)
+                    .or_insert_with(|| CycleRow::empty(m.cycle));
+                r.wake_latency_s = m.wake_latency_s;
+                r.compute_s = m.compute_s;
+                r.overruns = m.overruns;
+                r.rx_accepted = m.rx_accepted;
+                r.rx_refused = m.rx_refused;
+                r.rx_lost = m.rx_lost;
+                r.tx_queue_full = m.tx_queue_full;
+                r.queue_full_drops = m.queue_full_drops;
+            }
+            Some(Kind::Events) => self.events.push(serde_json::from_slice(data)?),
+            Some(Kind::Other) | None => {}
+        }
+        Ok(())
+    }
+
+    /// A metadata value, if recorded.
+    pub fn meta(&self, record: &str, key: &str) -> Option<&str> {
+        self.metadata
+            .get(record)
+            .and_then(|m| m.get(key))
+            .map(String::as_str)
+    }
+}

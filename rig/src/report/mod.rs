@@ -1,0 +1,217 @@
+//! `hisrig report RUN.mcap`: the characterisation of a recorded rig run from the
+//! measured signals, next to the HIS model's prediction for the same motion, with
+//! the loop-timing summary and the safety events.
+
+pub mod analysis;
+mod figures;
+mod files;
+pub mod log;
+pub mod timing;
+
+use std::path::{Path, PathBuf};
+
+use hisrig_model::his::HisParams;
+
+use crate::cli::CliError;
+use crate::sweep::program::Program;
+use crate::sweep::RigConfig;
+pub use analysis::Characterisation;
+pub use log::RunLog;
+pub use timing::TimingSummary;
+
+/// Everything the report says about one run.
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// The recording it was made from.
+    pub source: PathBuf,
+    /// The recording, read back.
+    pub log: RunLog,
+    /// Measured and predicted characterisation.
+    pub characterisation: Characterisation,
+    /// Loop timing and communication counters.
+    pub timing: TimingSummary,
+    /// How the run ended (from its last event).
+    pub outcome: String,
+    /// What the report could not do, and why.
+    pub notes: Vec<String>,
+}
+
+/// Reads `mcap` and analyses it (nothing is written).
+pub fn analyse(mcap: &Path) -> anyhow::Result<Report> {
+    let log = RunLog::read(mcap)?;
+    let mut notes = Vec::new();
+    let config = log.meta("config", "toml").map(RigConfig::from_toml_str);
+    let cfg = match config {
+        Some(Ok(c)) => Some(c),
+        Some(Err(e)) => {
+            notes.push(format!(
+                "the recorded rig config does not load ({e}): no characterisation"
+            ));
+            None
+        }
+        None => {
+            notes.push("no rig config in the recording's metadata: no characterisation".into());
+            None
+        }
+    };
+    let mut characterisation = Characterisation::default();
+    if let Some(cfg) = cfg {
+        let params = match log.meta("his", "toml").map(HisParams::from_toml_str) {
+            Some(Ok(p)) => p,
+            Some(Err(e)) => {
+                notes.push(format!(
+                    "the recorded HIS parameters do not load ({e}); the model uses the config's [his]"
+                ));
+                cfg.his
+            }
+            None => cfg.his,
+        };
+        match Program::from_section(&cfg.sweep) {
+            Ok(program) => match analysis::analyse(&program, &params, &log.rows, cfg.rig.rate_hz) {
+                Ok(c) => characterisation = c,
+                Err(e) => notes.push(format!("no model prediction: {e}")),
+            },
+            Err(e) => notes.push(format!("the recorded program does not build ({e})")),
+        }
+    }
+    if let Some(d) = &log.damaged {
+        notes.push(format!(
+            "the recording is cut short or damaged; read up to: {d}"
+        ));
+    }
+    let timing = timing::summarise(&log.rows);
+    let outcome = log
+        .events
+        .iter()
+        .rev()
+        .find_map(|e| e.text.strip_prefix("run ended: "))
+        .map_or_else(
+            || "unknown: no end-of-run event (the run was killed, or is not a sweep)".to_string(),
+            str::to_string,
+        );
+    Ok(Report {
+        source: mcap.to_path_buf(),
+        log,
+        characterisation,
+        timing,
+        outcome,
+        notes,
+    })
+}
+
+/// Analyses `mcap` and writes the report files into `out` (created if needed):
+/// `summary.csv`, `events.csv`, `report.md`, `hysteresis.png`,
+/// `dynamic_stiffness.png`, `timing.png`.
+pub fn write(mcap: &Path, out: &Path) -> anyhow::Result<Report> {
+    let report = analyse(mcap)?;
+    std::fs::create_dir_all(out)
+        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", out.display()))?;
+    files::write_all(out, &report)?;
+    figures::write_all(out, &report.log, &report.characterisation)?;
+    Ok(report)
+}
+
+/// Prints the short form: the left cylinder's figures, timing and events.
+pub fn print_summary(r: &Report) {
+    print_characterisation(r);
+    let t = &r.timing;
+    println!(
+        "timing: wake-up p50 {:.1} / p99 {:.1} / p99.9 {:.1} / max {:.1} us; compute p99 {:.1} us; {} overruns",
+        t.wake_latency.p50_s * 1e6,
+        t.wake_latency.p99_s * 1e6,
+        t.wake_latency.p999_s * 1e6,
+        t.wake_latency.max_s * 1e6,
+        t.compute.p99_s * 1e6,
+        t.overruns
+    );
+    print_events(r);
+}
+
+/// Prints the left cylinder's measured figures with the model's in brackets.
+pub fn print_characterisation(r: &Report) {
+    println!(
+        "{:<6} {:>8} {:>10} {:>18} {:>18} {:>16}",
+        "motion", "freq_hz", "peak_kN", "K'_kN/mm (model)", "K''_kN/mm (model)", "loss_deg (model)"
+    );
+    for c in &r.characterisation.cycles {
+        let (Ok(m), p) = (&c.measured[0], &c.model[0]) else {
+            println!(
+                "{:<6} {:>8.3}   (not characterised)",
+                c.motion.name(),
+                c.freq_hz
+            );
+            continue;
+        };
+        let pick = |f: fn(&hisrig_model::characterise::CycleCharacteristics) -> f64| {
+            p.as_ref().map_or(f64::NAN, f)
+        };
+        println!(
+            "{:<6} {:>8.3} {:>10.3} {:>9.4} ({:>6.4}) {:>9.4} ({:>6.4}) {:>8.1} ({:>5.1})",
+            c.motion.name(),
+            c.freq_hz,
+            m.peak_force_n / 1e3,
+            m.k_storage_n_per_m / 1e6,
+            pick(|x| x.k_storage_n_per_m / 1e6),
+            m.k_loss_n_per_m / 1e6,
+            pick(|x| x.k_loss_n_per_m / 1e6),
+            m.loss_angle_deg,
+            pick(|x| x.loss_angle_deg),
+        );
+    }
+    for m in &r.characterisation.missing {
+        println!("{:<6} {:>8.3}   {}", m.motion.name(), m.freq_hz, m.reason);
+    }
+}
+
+/// Prints the event count, the faults and the report's notes.
+pub fn print_events(r: &Report) {
+    for e in r.log.events.iter().filter(|e| e.kind == "fault") {
+        println!("fault at {:.3} s: {}", e.t_s, e.text);
+    }
+    let faults = r
+        .log
+        .events
+        .iter()
+        .filter(|e| e.kind == "fault" || e.kind == "safe_stop")
+        .count();
+    println!(
+        "events: {} recorded, {} faults or safe stops; outcome: {}",
+        r.log.events.len(),
+        faults,
+        r.outcome
+    );
+    for n in &r.notes {
+        println!("note: {n}");
+    }
+}
+
+/// `hisrig report RUN.mcap [--out DIR]`: the report next to the recording by default.
+pub fn command(mcap: &Path, out: Option<&Path>) -> Result<(), CliError> {
+    if !mcap.is_file() {
+        return Err(CliError::Usage(format!(
+            "RUN.mcap = {}: no such file",
+            mcap.display()
+        )));
+    }
+    let out = out.map(Path::to_path_buf).unwrap_or_else(|| {
+        mcap.parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+    });
+    let report = match analyse(mcap) {
+        Ok(r) => r,
+        Err(e) => {
+            return match e.downcast_ref::<log::LogError>() {
+                Some(log::LogError::NotARecording { .. }) => Err(CliError::Usage(e.to_string())),
+                _ => Err(CliError::Failed(e)),
+            }
+        }
+    };
+    std::fs::create_dir_all(&out)
+        .map_err(|e| CliError::Failed(anyhow::anyhow!("cannot create {}: {e}", out.display())))?;
+    files::write_all(&out, &report).map_err(CliError::Failed)?;
+    figures::write_all(&out, &report.log, &report.characterisation).map_err(CliError::Failed)?;
+    print_summary(&report);
+    println!("report: {}", out.join("report.md").display());
+    Ok(())
+}
