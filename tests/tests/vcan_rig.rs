@@ -432,3 +432,78 @@ fn injected_faults_are_detected_by_the_controller() {
         "a silent device sent feedback"
     );
 }
+
+/// `hisrig sweep --device can:IFACE` against `hisrig simdev` as another process: the
+/// product's main job over the real CAN path, ending in a report whose measured
+/// roll stiffness agrees with the HIS model (behaviour, not timing: the guest is
+/// slow, so its watchdogs are wide and the loop runs at 500 Hz).
+#[test]
+#[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
+fn the_sweep_runs_over_can_against_simdev_and_reports() {
+    let _bus = bus();
+    let wide = "[simdev]\nwatchdog_s = 0.5\nheartbeat_timeout_s = 2.0\n";
+    let dir = std::env::temp_dir().join(format!("hisrig-vcan-sweep-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rig = dir.join("rig.toml");
+    std::fs::write(
+        &rig,
+        format!(
+            "[rig]\nrate_hz = 500.0\ndevice = \"can:{}\"\n[safety]\nfeedback_timeout_s = 0.1\n",
+            iface()
+        ),
+    )
+    .unwrap();
+    let mut last = String::new();
+    for attempt in 1..=3 {
+        let _sim = Simdev::start(Some(wide));
+        {
+            // Wait until the device answers before the sweep's 3 s arming window.
+            let mut dev = controller();
+            wait_until(&mut dev, None, 20.0, |m| m.status.is_some())
+                .expect("the simulated device reports its status after start");
+        }
+        let out = dir.join(format!("run{attempt}"));
+        let o = Command::new(hisrig_bin())
+            .args(["sweep", "--config"])
+            .arg(&rig)
+            .args(["--motion", "roll", "--freqs", "1", "--cycles", "2", "--out"])
+            .arg(&out)
+            .output()
+            .expect("hisrig sweep runs");
+        last = format!(
+            "{}\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        // A fault (4) when the guest stalls beyond the timeouts is the safety layer
+        // doing its job; try again. Anything else must be a completed run.
+        if o.status.code() == Some(4) {
+            eprintln!("attempt {attempt} faulted (guest stall?):\n{last}");
+            continue;
+        }
+        assert!(o.status.success(), "{last}");
+        assert!(last.contains("run: Completed"), "{last}");
+        assert!(last.contains("(0 dropped)"), "{last}");
+        let summary = std::fs::read_to_string(out.join("summary.csv")).expect("summary.csv");
+        let mut lines = summary.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+        assert_eq!(rows.len(), 2, "{summary}");
+        for r in &rows {
+            assert_eq!(r[col("motion")], "roll");
+            let k: f64 = r[col("k_storage_n_per_m")].parse().unwrap();
+            let k_model: f64 = r[col("model_k_storage_n_per_m")].parse().unwrap();
+            assert!(
+                (k / k_model - 1.0).abs() < 0.05,
+                "K' {k} against the model's {k_model}: {summary}"
+            );
+        }
+        for f in ["run.mcap", "report.md", "hysteresis.png", "timing.png"] {
+            assert!(out.join(f).exists(), "{f} missing");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+        return;
+    }
+    panic!("three sweeps over CAN faulted; the last:\n{last}");
+}

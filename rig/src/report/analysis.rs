@@ -13,6 +13,10 @@ use crate::sweep::program::{Part, Program};
 /// Analysis points per octave of a chirp.
 pub const CHIRP_POINTS_PER_OCTAVE: f64 = 3.0;
 
+/// Longest gap between fresh measurements in an analysed cycle, as a fraction of
+/// its period.
+pub const MAX_GAP_FRACTION: f64 = 0.05;
+
 /// The two cylinders, in the order of the recorded pairs.
 pub const CYLINDERS: [&str; 2] = ["left", "right"];
 
@@ -194,20 +198,23 @@ fn characterise(
     freq_hz: f64,
 ) -> Result<CycleCharacteristics, String> {
     let idx = fresh(rows, time_side, |i| force_n(i) + rows[i].position_m[side]);
-    // Missing feedback in the cycle would bias the first harmonic: allow a few.
-    if idx.len() + rows.len() / 20 < rows.len() {
-        return Err(format!(
-            "{} of {} cycles without fresh feedback",
-            rows.len() - idx.len(),
-            rows.len()
-        ));
-    }
     let t: Vec<f64> = idx
         .iter()
         .map(|&i| rows[i].measured_at_s(time_side))
         .collect();
     let z: Vec<f64> = idx.iter().map(|&i| rows[i].position_m[side]).collect();
     let f: Vec<f64> = idx.iter().map(|&i| -force_n(i)).collect();
+    // The analysis takes uneven sampling; a long gap would bias the first harmonic.
+    let period_s = 1.0 / freq_hz;
+    let gap_s = t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+    if gap_s > period_s * MAX_GAP_FRACTION {
+        return Err(format!(
+            "a gap of {:.1} ms in the feedback (more than {} of the {:.1} ms period)",
+            gap_s * 1e3,
+            MAX_GAP_FRACTION,
+            period_s * 1e3
+        ));
+    }
     characterise_cycle(&t, &z, &f, freq_hz).map_err(|e| e.to_string())
 }
 
