@@ -175,6 +175,12 @@ mod tests {
     }
 
     #[test]
+    fn the_example_config_is_the_defaults() {
+        let text = include_str!("../../rig.example.toml");
+        assert_eq!(RigConfig::from_toml_str(text).unwrap(), RigConfig::default());
+    }
+
+    #[test]
     fn bad_fields_are_named() {
         let e = toml::from_str::<RigConfig>("[rig]\nrate = 1\n")
             .unwrap_err()
