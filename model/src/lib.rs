@@ -2,6 +2,7 @@
 //! characterisation. Pure computation: no I/O, no threads, no allocation in `step`.
 
 pub mod characterise;
+pub mod comfort;
 pub mod his;
 pub mod signals;
 pub mod stroke;
