@@ -59,6 +59,9 @@ enum Command {
         #[arg(long, value_name = "FILE.toml")]
         config: Option<PathBuf>,
     },
+    /// EN 12299 ride comfort of measured car-body floor accelerations.
+    #[command(subcommand)]
+    Comfort(crate::comfort_cmd::ComfortCommand),
 }
 
 #[derive(Debug, Subcommand)]
@@ -293,5 +296,6 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             value,
             off,
         }) => simdev_cmd::sim_fault_command(&can, kind, value, !off),
+        Command::Comfort(cmd) => crate::comfort_cmd::command(&cmd),
     }
 }

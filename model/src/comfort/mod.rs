@@ -13,8 +13,8 @@ mod weighting;
 
 pub use floor::{mean_comfort, FloorLayout, FloorPoint, MeanComfort, FLOOR_POINTS};
 pub use nmv::{
-    block_rms, nmv, percentile, NmvOptions, NmvResult, DEFAULT_DISCARD_S, PERCENTILE_FRACTION,
-    WINDOW_S,
+    block_rms, comfort_scale, nmv, percentile, NmvOptions, NmvResult, DEFAULT_DISCARD_S,
+    PERCENTILE_FRACTION, WINDOW_S,
 };
 pub use weighting::{
     UpwardStep, WbSet, Weighting, WeightingFilter, WeightingParams, MAX_SAMPLE_RATE_HZ,

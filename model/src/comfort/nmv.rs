@@ -133,6 +133,19 @@ pub fn nmv(
     })
 }
 
+/// The rough verbal scale of N_MV (standards reference, confidence M):
+/// below 1 very comfortable, 1-2 comfortable, 2-4 medium, 4-5 uncomfortable,
+/// above 5 very uncomfortable.
+pub fn comfort_scale(nmv: f64) -> &'static str {
+    match nmv {
+        n if n < 1.0 => "very comfortable",
+        n if n < 2.0 => "comfortable",
+        n if n < 4.0 => "medium",
+        n if n <= 5.0 => "uncomfortable",
+        _ => "very uncomfortable",
+    }
+}
+
 /// RMS (sqrt of the mean square, no taper) of each consecutive, non-overlapping
 /// block of `block_len` samples; a trailing partial block is dropped. Empty when
 /// `block_len` is zero or longer than the signal.
@@ -336,6 +349,26 @@ mod tests {
         assert_eq!(percentile(&[], 0.95), None);
         assert_eq!(percentile(&[1.0, f64::NAN], 0.95), None);
         assert_eq!(percentile(&[1.0], 1.5), None);
+    }
+
+    #[test]
+    fn the_verbal_scale_has_the_reference_bounds() {
+        let names: Vec<&str> = [0.5, 1.0, 1.9, 2.0, 3.9, 4.0, 5.0, 5.1]
+            .map(comfort_scale)
+            .to_vec();
+        assert_eq!(
+            names,
+            [
+                "very comfortable",
+                "comfortable",
+                "comfortable",
+                "medium",
+                "medium",
+                "uncomfortable",
+                "uncomfortable",
+                "very uncomfortable"
+            ]
+        );
     }
 
     #[test]
