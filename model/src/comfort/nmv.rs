@@ -253,6 +253,53 @@ mod tests {
     }
 
     #[test]
+    fn a_multi_tone_record_adds_up_by_parseval() {
+        // Tones with whole cycles in 5 s: the weighted mean square of each block is
+        // the sum of (A_k |W(f_k)|)^2 / 2 over the tones (Parseval), with |W| from
+        // the analogue formulas (checked against the standard's table elsewhere).
+        let tones = [
+            (0.8, 0.2),
+            (1.0, 0.1),
+            (2.2, 0.3),
+            (5.0, 0.15),
+            (12.0, 0.05),
+        ];
+        let n = 40_000;
+        let multi: Vec<f64> = (0..n)
+            .map(|i| {
+                let t = i as f64 / FS_HZ;
+                tones
+                    .iter()
+                    .enumerate()
+                    .map(|(k, (f, a))| a * (TAU * f * t + k as f64).sin())
+                    .sum()
+            })
+            .collect();
+        let expect = |w: Weighting| {
+            tones
+                .iter()
+                .map(|(f, a)| (a * w.magnitude(*f)).powi(2) / 2.0)
+                .sum::<f64>()
+                .sqrt()
+        };
+        let r = nmv(&multi, &vec![0.0; n], &multi, FS_HZ, &NmvOptions::default()).unwrap();
+        let ex = expect(Weighting::Wd);
+        let ez = expect(Weighting::Wb(WbSet::En));
+        assert!(
+            (r.ax95_mps2 / ex - 1.0).abs() < 2e-3,
+            "{} {ex}",
+            r.ax95_mps2
+        );
+        assert!(
+            (r.az95_mps2 / ez - 1.0).abs() < 2e-3,
+            "{} {ez}",
+            r.az95_mps2
+        );
+        let want = 6.0 * (ex * ex + ez * ez).sqrt();
+        assert!((r.nmv / want - 1.0).abs() < 2e-3);
+    }
+
+    #[test]
     fn nmv_scales_linearly_with_amplitude_and_ignores_offsets() {
         // A broadband, deterministic signal: a sum of incommensurate sines.
         let sig = |scale: f64, offset: f64| -> Vec<f64> {
