@@ -177,7 +177,10 @@ mod tests {
     #[test]
     fn the_example_config_is_the_defaults() {
         let text = include_str!("../../rig.example.toml");
-        assert_eq!(RigConfig::from_toml_str(text).unwrap(), RigConfig::default());
+        assert_eq!(
+            RigConfig::from_toml_str(text).unwrap(),
+            RigConfig::default()
+        );
     }
 
     #[test]
