@@ -27,6 +27,20 @@ pub struct CycleCharacteristics {
     pub energy_per_cycle_j: f64,
 }
 
+impl CycleCharacteristics {
+    /// Every figure unknown (`NaN`): the placeholder of a cycle that could not be
+    /// characterised, so tables keep their rows.
+    pub const NAN: CycleCharacteristics = CycleCharacteristics {
+        freq_hz: f64::NAN,
+        amplitude_m: f64::NAN,
+        peak_force_n: f64::NAN,
+        k_storage_n_per_m: f64::NAN,
+        k_loss_n_per_m: f64::NAN,
+        loss_angle_deg: f64::NAN,
+        energy_per_cycle_j: f64::NAN,
+    };
+}
+
 /// Why a cycle cannot be characterised.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CharacteriseError {

@@ -142,12 +142,7 @@ fn analyse(signal: &SteppedSine, samples: &[RunSample], dt: f64) -> Vec<CycleRes
                 );
                 CycleCharacteristics {
                     freq_hz: seg.freq_hz,
-                    amplitude_m: f64::NAN,
-                    peak_force_n: f64::NAN,
-                    k_storage_n_per_m: f64::NAN,
-                    k_loss_n_per_m: f64::NAN,
-                    loss_angle_deg: f64::NAN,
-                    energy_per_cycle_j: f64::NAN,
+                    ..CycleCharacteristics::NAN
                 }
             }
         };

@@ -7,7 +7,8 @@ use hisrig_model::his::{HisModel, HisParams};
 use hisrig_model::signals::Motion;
 use hisrig_model::Strokes;
 
-use super::log::CycleRow;
+use super::log::measured_at_s;
+use crate::record::Sample;
 use crate::sweep::program::{Part, Program};
 
 /// Analysis points per octave of a chirp.
@@ -121,12 +122,16 @@ fn windows(program: &Program, dt_s: f64) -> Vec<Window> {
 /// Rows carrying a fresh measurement of `side`: its time of measurement advances
 /// (a row that reused the previous cycle's feedback adds nothing) and the values are
 /// finite.
-fn fresh(rows: &[CycleRow], side: usize, force: impl Fn(usize) -> f64) -> Vec<usize> {
+fn fresh(rows: &[Sample], side: usize, force: impl Fn(usize) -> f64) -> Vec<usize> {
     let mut out = Vec::with_capacity(rows.len());
     let mut last = f64::NEG_INFINITY;
     for (i, r) in rows.iter().enumerate() {
-        let t = r.measured_at_s(side);
-        if t.is_finite() && t > last && r.position_m[side].is_finite() && force(i).is_finite() {
+        let t = measured_at_s(r, side);
+        if t.is_finite()
+            && t > last
+            && r.measured_position_m[side].is_finite()
+            && force(i).is_finite()
+        {
             out.push(i);
             last = t;
         }
@@ -138,29 +143,30 @@ fn fresh(rows: &[CycleRow], side: usize, force: impl Fn(usize) -> f64) -> Vec<us
 /// velocities from central differences), one step per fresh measurement: the model's
 /// answer to the motion the unit really made. Rows without a fresh measurement hold
 /// the previous force, as the measurement does.
-pub fn model_forces(params: &HisParams, rows: &[CycleRow]) -> Result<Vec<[f64; 2]>, String> {
+pub fn model_forces(params: &HisParams, rows: &[Sample]) -> Result<Vec<[f64; 2]>, String> {
     let mut model = HisModel::new(params).map_err(|e| e.to_string())?;
     let mut out = vec![[f64::NAN; 2]; rows.len()];
-    let idx = fresh(rows, 0, |i| rows[i].position_m[1]);
+    let idx = fresh(rows, 0, |i| rows[i].measured_position_m[1]);
     if idx.is_empty() {
         return Ok(out);
     }
-    let t = |k: usize| rows[idx[k]].measured_at_s(0);
+    let t = |k: usize| measured_at_s(&rows[idx[k]], 0);
     let strokes_at = |k: usize| -> Strokes {
         // Central difference where both neighbours exist, one-sided at the ends.
         let (a, b) = (k.saturating_sub(1), (k + 1).min(idx.len() - 1));
         let span = t(b) - t(a);
         let v = |side: usize| {
             if span > 0.0 {
-                (rows[idx[b]].position_m[side] - rows[idx[a]].position_m[side]) / span
+                (rows[idx[b]].measured_position_m[side] - rows[idx[a]].measured_position_m[side])
+                    / span
             } else {
                 0.0
             }
         };
         let r = &rows[idx[k]];
         Strokes {
-            z_l_m: r.position_m[0],
-            z_r_m: r.position_m[1],
+            z_l_m: r.measured_position_m[0],
+            z_r_m: r.measured_position_m[1],
             v_l_m_s: v(0),
             v_r_m_s: v(1),
         }
@@ -191,18 +197,23 @@ pub fn model_forces(params: &HisParams, rows: &[CycleRow]) -> Result<Vec<[f64; 2
 /// Characterises one cycle of one side from its fresh measurements (`time_side`: whose
 /// time of measurement to use).
 fn characterise(
-    rows: &[CycleRow],
+    rows: &[Sample],
     force_n: impl Fn(usize) -> f64,
     side: usize,
     time_side: usize,
     freq_hz: f64,
 ) -> Result<CycleCharacteristics, String> {
-    let idx = fresh(rows, time_side, |i| force_n(i) + rows[i].position_m[side]);
+    let idx = fresh(rows, time_side, |i| {
+        force_n(i) + rows[i].measured_position_m[side]
+    });
     let t: Vec<f64> = idx
         .iter()
-        .map(|&i| rows[i].measured_at_s(time_side))
+        .map(|&i| measured_at_s(&rows[i], time_side))
         .collect();
-    let z: Vec<f64> = idx.iter().map(|&i| rows[i].position_m[side]).collect();
+    let z: Vec<f64> = idx
+        .iter()
+        .map(|&i| rows[i].measured_position_m[side])
+        .collect();
     let f: Vec<f64> = idx.iter().map(|&i| -force_n(i)).collect();
     // The analysis takes uneven sampling; a long gap would bias the first harmonic.
     let period_s = 1.0 / freq_hz;
@@ -223,7 +234,7 @@ fn characterise(
 pub fn analyse(
     program: &Program,
     params: &HisParams,
-    rows: &[CycleRow],
+    rows: &[Sample],
     rate_hz: f64,
 ) -> Result<Characterisation, String> {
     let model_force_n = model_forces(params, rows)?;
@@ -263,7 +274,8 @@ pub fn analyse(
         let range = sel[0]..sel[sel.len() - 1] + 1;
         let cyc = &rows[range.clone()];
         let mf = &model_force_n[range.clone()];
-        let measured = [0, 1].map(|s| characterise(cyc, |i| cyc[i].force_n[s], s, s, w.freq_hz));
+        let measured =
+            [0, 1].map(|s| characterise(cyc, |i| cyc[i].measured_force_n[s], s, s, w.freq_hz));
         let model = [0, 1].map(|s| characterise(cyc, |i| mf[i][s], s, 0, w.freq_hz));
         out.cycles.push(Analysed {
             motion: w.motion,

@@ -37,11 +37,17 @@ fn hysteresis(dir: &Path, log: &RunLog, ch: &Characterisation) -> anyhow::Result
             let mut series = Vec::new();
             for (k, c) in ch.cycles.iter().filter(|c| c.motion == motion).enumerate() {
                 let rows = &log.rows[c.rows.clone()];
-                let x: Vec<f64> = rows.iter().map(|r| r.position_m[side] * 1e3).collect();
+                let x: Vec<f64> = rows
+                    .iter()
+                    .map(|r| r.measured_position_m[side] * 1e3)
+                    .collect();
                 series.push(Series {
                     label: format!("{:.3} Hz", c.freq_hz),
                     x: x.clone(),
-                    y: rows.iter().map(|r| -r.force_n[side] / 1e3).collect(),
+                    y: rows
+                        .iter()
+                        .map(|r| -r.measured_force_n[side] / 1e3)
+                        .collect(),
                     colour: Some(k),
                     dashed: false,
                 });
@@ -140,7 +146,7 @@ fn dynamic_stiffness(dir: &Path, ch: &Characterisation) -> anyhow::Result<()> {
 }
 
 /// Per-second figures of a timing quantity: (second, max, p99) over each second.
-fn per_second(log: &RunLog, pick: fn(&super::log::CycleRow) -> f64) -> [Vec<f64>; 3] {
+fn per_second(log: &RunLog, pick: fn(&crate::record::Sample) -> f64) -> [Vec<f64>; 3] {
     let [mut t, mut max, mut p99] = [Vec::new(), Vec::new(), Vec::new()];
     let mut bucket: Vec<f64> = Vec::new();
     let mut second = f64::NAN;
@@ -172,7 +178,7 @@ fn per_second(log: &RunLog, pick: fn(&super::log::CycleRow) -> f64) -> [Vec<f64>
 }
 
 /// The fraction of cycles beyond each value, as log10 (the latency tail).
-fn tail(log: &RunLog, pick: fn(&super::log::CycleRow) -> f64) -> (Vec<f64>, Vec<f64>) {
+fn tail(log: &RunLog, pick: fn(&crate::record::Sample) -> f64) -> (Vec<f64>, Vec<f64>) {
     let mut v: Vec<f64> = log
         .rows
         .iter()
@@ -197,8 +203,8 @@ fn tail(log: &RunLog, pick: fn(&super::log::CycleRow) -> f64) -> (Vec<f64>, Vec<
 }
 
 fn timing(dir: &Path, log: &RunLog) -> anyhow::Result<()> {
-    let wake = |r: &super::log::CycleRow| r.wake_latency_s;
-    let compute = |r: &super::log::CycleRow| if r.cycle > 0 { r.compute_s } else { f64::NAN };
+    let wake = |r: &crate::record::Sample| r.wake_latency_s;
+    let compute = |r: &crate::record::Sample| if r.cycle > 0 { r.compute_s } else { f64::NAN };
     let [tw, wmax, wp99] = per_second(log, wake);
     let [tc, cmax, cp99] = per_second(log, compute);
     let (xw, yw) = tail(log, wake);

@@ -29,16 +29,6 @@ struct SummaryRow {
     note: String,
 }
 
-const NAN_CYCLE: CycleCharacteristics = CycleCharacteristics {
-    freq_hz: f64::NAN,
-    amplitude_m: f64::NAN,
-    peak_force_n: f64::NAN,
-    k_storage_n_per_m: f64::NAN,
-    k_loss_n_per_m: f64::NAN,
-    loss_angle_deg: f64::NAN,
-    energy_per_cycle_j: f64::NAN,
-};
-
 /// Writes `summary.csv`, `events.csv` and `report.md` into `dir`.
 pub fn write_all(dir: &Path, r: &Report) -> anyhow::Result<()> {
     write_summary(&dir.join("summary.csv"), r)?;
@@ -91,7 +81,7 @@ fn write_summary(path: &Path, r: &Report) -> anyhow::Result<()> {
 fn split(r: &Result<CycleCharacteristics, String>) -> (CycleCharacteristics, Option<&str>) {
     match r {
         Ok(c) => (*c, None),
-        Err(e) => (NAN_CYCLE, Some(e.as_str())),
+        Err(e) => (CycleCharacteristics::NAN, Some(e.as_str())),
     }
 }
 

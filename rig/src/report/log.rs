@@ -8,83 +8,12 @@ use mcap::read::{ChunkFlattener, Options};
 use mcap::records::Record;
 use serde::Deserialize;
 
-use crate::record::topics;
+use crate::record::{topics, Sample};
 
-/// One control cycle, joined from the per-cycle topics. Quantities the recording
-/// left out (no feedback yet, a topic missing for this cycle) are `NaN`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CycleRow {
-    /// Cycle number since the loop started.
-    pub cycle: u64,
-    /// Loop time (s).
-    pub t_s: f64,
-    /// Setpoints sent, `[left, right]` (m).
-    pub setpoint_m: [f64; 2],
-    /// Measured positions, `[left, right]` (m).
-    pub position_m: [f64; 2],
-    /// Measured rod forces, `[left, right]` (N).
-    pub force_n: [f64; 2],
-    /// Age of that feedback when the cycle used it, `[left, right]` (s).
-    pub feedback_age_s: [f64; 2],
-    /// Run state code.
-    pub run_state: u8,
-    /// Motion code of the program's present segment (0 none, 1 roll, 2 heave).
-    pub motion: u8,
-    /// The program's segment number (part x 1000 + segment).
-    pub segment: u32,
-    /// Excitation frequency (Hz).
-    pub freq_hz: f64,
-    /// Time into the program's segment (s).
-    pub segment_t_s: f64,
-    /// Wake-up latency (s).
-    pub wake_latency_s: f64,
-    /// Compute time (s).
-    pub compute_s: f64,
-    /// Deadline overruns so far.
-    pub overruns: u64,
-    /// CAN frames accepted so far.
-    pub rx_accepted: u64,
-    /// CAN frames refused so far.
-    pub rx_refused: u64,
-    /// CAN frames lost so far.
-    pub rx_lost: u64,
-    /// Sends refused by a full transmit queue so far.
-    pub tx_queue_full: u64,
-    /// Samples the recorder queue refused so far.
-    pub queue_full_drops: u64,
-}
-
-impl CycleRow {
-    /// When the feedback of `side` used in this cycle was received (loop time, s):
-    /// the instant its position and force belong to, give or take the bus latency.
-    pub fn measured_at_s(&self, side: usize) -> f64 {
-        self.t_s - self.feedback_age_s[side]
-    }
-
-    fn empty(cycle: u64) -> Self {
-        let nan = f64::NAN;
-        CycleRow {
-            cycle,
-            t_s: nan,
-            setpoint_m: [nan; 2],
-            position_m: [nan; 2],
-            force_n: [nan; 2],
-            feedback_age_s: [nan; 2],
-            run_state: 0,
-            motion: 0,
-            segment: 0,
-            freq_hz: nan,
-            segment_t_s: nan,
-            wake_latency_s: nan,
-            compute_s: nan,
-            overruns: 0,
-            rx_accepted: 0,
-            rx_refused: 0,
-            rx_lost: 0,
-            tx_queue_full: 0,
-            queue_full_drops: 0,
-        }
-    }
+/// When the feedback of `side` used in cycle `s` was received (loop time, s): the
+/// instant its position and force belong to, give or take the bus latency.
+pub fn measured_at_s(s: &Sample, side: usize) -> f64 {
+    s.t_s - s.feedback_age_s[side]
 }
 
 /// One `/safety/events` message.
@@ -106,8 +35,9 @@ pub struct EventRow {
 pub struct RunLog {
     /// Metadata records by name.
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
-    /// One row per recorded cycle, in cycle order.
-    pub rows: Vec<CycleRow>,
+    /// The recorded cycles, joined back into the loop's samples, in cycle order
+    /// (quantities a recording does not hold, such as the pressures, are `NaN`).
+    pub rows: Vec<Sample>,
     /// Events in recording order.
     pub events: Vec<EventRow>,
     /// Set when the file ends early or is damaged: what was wrong (everything before it
@@ -146,9 +76,17 @@ struct SetpointMsg {
     #[serde(default = "nan")]
     t_s: f64,
     #[serde(default = "nan")]
+    requested_left_m: f64,
+    #[serde(default = "nan")]
+    requested_right_m: f64,
+    #[serde(default = "nan")]
     setpoint_left_m: f64,
     #[serde(default = "nan")]
     setpoint_right_m: f64,
+    #[serde(default = "nan")]
+    setpoint_velocity_left_m_s: f64,
+    #[serde(default = "nan")]
+    setpoint_velocity_right_m_s: f64,
 }
 
 #[derive(Deserialize)]
@@ -232,7 +170,7 @@ impl RunLog {
             .map_err(|e| not_rec(e.to_string()))?;
         let mut log = RunLog::default();
         let mut channels: HashMap<u16, Kind> = HashMap::new();
-        let mut rows: HashMap<u64, CycleRow> = HashMap::new();
+        let mut rows: HashMap<u64, Sample> = HashMap::new();
         let mut saw_header = false;
         for (i, record) in records.enumerate() {
             let record = match record {
@@ -278,7 +216,7 @@ impl RunLog {
         if channels.is_empty() {
             return Err(not_rec("no channels (not written by hisrig sweep?)".into()));
         }
-        let mut rows: Vec<CycleRow> = rows.into_values().collect();
+        let mut rows: Vec<Sample> = rows.into_values().collect();
         rows.sort_by_key(|r| r.cycle);
         log.rows = rows;
         Ok(log)
@@ -288,31 +226,34 @@ impl RunLog {
         &mut self,
         kind: Option<Kind>,
         data: &[u8],
-        rows: &mut HashMap<u64, CycleRow>,
+        rows: &mut HashMap<u64, Sample>,
     ) -> Result<(), serde_json::Error> {
         match kind {
             Some(Kind::Setpoint) => {
                 let m: SetpointMsg = serde_json::from_slice(data)?;
                 let r = rows
                     .entry(m.cycle)
-                    .or_insert_with(|| CycleRow::empty(m.cycle));
+                    .or_insert_with(|| Sample::unknown(m.cycle, f64::NAN));
                 r.t_s = m.t_s;
+                r.requested_m = [m.requested_left_m, m.requested_right_m];
                 r.setpoint_m = [m.setpoint_left_m, m.setpoint_right_m];
+                r.setpoint_velocity_m_s =
+                    [m.setpoint_velocity_left_m_s, m.setpoint_velocity_right_m_s];
             }
             Some(Kind::Measured) => {
                 let m: MeasuredMsg = serde_json::from_slice(data)?;
                 let r = rows
                     .entry(m.cycle)
-                    .or_insert_with(|| CycleRow::empty(m.cycle));
-                r.position_m = [m.position_left_m, m.position_right_m];
-                r.force_n = [m.force_left_n, m.force_right_n];
+                    .or_insert_with(|| Sample::unknown(m.cycle, f64::NAN));
+                r.measured_position_m = [m.position_left_m, m.position_right_m];
+                r.measured_force_n = [m.force_left_n, m.force_right_n];
                 r.feedback_age_s = [m.feedback_age_left_s, m.feedback_age_right_s];
             }
             Some(Kind::State) => {
                 let m: StateMsg = serde_json::from_slice(data)?;
                 let r = rows
                     .entry(m.cycle)
-                    .or_insert_with(|| CycleRow::empty(m.cycle));
+                    .or_insert_with(|| Sample::unknown(m.cycle, f64::NAN));
                 r.run_state = m.run_state;
                 r.motion = m.motion;
                 r.segment = m.segment;
@@ -323,7 +264,7 @@ impl RunLog {
                 let m: TimingMsg = serde_json::from_slice(data)?;
                 let r = rows
                     .entry(m.cycle)
-                    .or_insert_with(|| CycleRow::empty(m.cycle));
+                    .or_insert_with(|| Sample::unknown(m.cycle, f64::NAN));
                 r.wake_latency_s = m.wake_latency_s;
                 r.compute_s = m.compute_s;
                 r.overruns = m.overruns;

@@ -1,6 +1,6 @@
 //! The loop-timing and communication summary of a recorded run.
 
-use super::log::CycleRow;
+use crate::record::Sample;
 use crate::rt::stats::{Histogram, Summary};
 
 /// How the loop kept time and what the bus and the recorder lost.
@@ -31,7 +31,7 @@ pub struct TimingSummary {
 }
 
 /// Summarises `rows` (in cycle order).
-pub fn summarise(rows: &[CycleRow]) -> TimingSummary {
+pub fn summarise(rows: &[Sample]) -> TimingSummary {
     let mut wake = Histogram::default();
     let mut compute = Histogram::default();
     for r in rows {
