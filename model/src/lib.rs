@@ -5,5 +5,6 @@ pub mod characterise;
 pub mod his;
 pub mod signals;
 pub mod stroke;
+pub mod track;
 
 pub use stroke::Strokes;
