@@ -6,5 +6,6 @@ pub mod his;
 pub mod signals;
 pub mod stroke;
 pub mod track;
+pub mod wind;
 
 pub use stroke::Strokes;
