@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-use crate::{bench_cmd, can_cmd, model_sweep, simdev_cmd, sweep};
+use crate::{bench_cmd, can_cmd, model_sweep, simdev_cmd, sweep, track_cmd};
 
 /// Exit code for a run that completed.
 pub const EXIT_OK: u8 = 0;
@@ -59,6 +59,9 @@ enum Command {
         #[arg(long, value_name = "FILE.toml")]
         config: Option<PathBuf>,
     },
+    /// Track irregularities after ERRI B176 (no rig, no hardware).
+    #[command(subcommand)]
+    Track(track_cmd::TrackCommand),
 }
 
 #[derive(Debug, Subcommand)]
@@ -293,5 +296,6 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             value,
             off,
         }) => simdev_cmd::sim_fault_command(&can, kind, value, !off),
+        Command::Track(cmd) => track_cmd::command(&cmd),
     }
 }

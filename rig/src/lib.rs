@@ -10,3 +10,4 @@ pub mod rt;
 pub mod run_dir;
 pub mod simdev_cmd;
 pub mod sweep;
+pub mod track_cmd;
