@@ -6,5 +6,7 @@ pub mod comfort;
 pub mod his;
 pub mod signals;
 pub mod stroke;
+pub mod track;
+pub mod wind;
 
 pub use stroke::Strokes;

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-use crate::{bench_cmd, can_cmd, model_sweep, report, simdev_cmd, sweep};
+use crate::{bench_cmd, can_cmd, model_sweep, report, simdev_cmd, sweep, track_cmd};
 
 /// Exit code for a run that completed.
 pub const EXIT_OK: u8 = 0;
@@ -76,6 +76,9 @@ enum Command {
     /// EN 12299 ride comfort of measured car-body floor accelerations.
     #[command(subcommand)]
     Comfort(crate::comfort_cmd::ComfortCommand),
+    /// Track irregularities after ERRI B176 (no rig, no hardware).
+    #[command(subcommand)]
+    Track(track_cmd::TrackCommand),
 }
 
 #[derive(Debug, Subcommand)]
@@ -312,5 +315,6 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             off,
         }) => simdev_cmd::sim_fault_command(&can, kind, value, !off),
         Command::Comfort(cmd) => crate::comfort_cmd::command(&cmd),
+        Command::Track(cmd) => track_cmd::command(&cmd),
     }
 }
