@@ -216,6 +216,7 @@ fn write_plot(path: &Path, track: &Track) -> anyhow::Result<()> {
                 .zip(&est.psd)
                 .map(|(&w, &s)| log_in_band(w, s))
                 .collect(),
+            ..Default::default()
         };
         let formula = Series {
             label: format!("ERRI B176 {}", spec.level),
@@ -225,6 +226,8 @@ fn write_plot(path: &Path, track: &Track) -> anyhow::Result<()> {
                 .iter()
                 .map(|&w| log_in_band(w, psd(spec.level, c, w)))
                 .collect(),
+            dashed: true,
+            ..Default::default()
         };
         panels.push(Panel {
             title: c.column().to_string(),
