@@ -13,7 +13,7 @@ mod weighting;
 
 pub use floor::{mean_comfort, FloorLayout, FloorPoint, MeanComfort, FLOOR_POINTS};
 pub use nmv::{
-    block_rms, comfort_scale, nmv, percentile, NmvOptions, NmvResult, DEFAULT_DISCARD_S,
+    block_rms, comfort_scale, nmv, percentile, NmvOptions, NmvResult, NmvStream, DEFAULT_DISCARD_S,
     PERCENTILE_FRACTION, WINDOW_S,
 };
 pub use weighting::{

@@ -133,6 +133,127 @@ pub fn nmv(
     })
 }
 
+/// N_MV of one floor point computed while the accelerations arrive, one sample at
+/// a time, with exactly the method of [`nmv`] and without keeping the histories:
+/// what a long simulation uses for its 33 floor points. Nothing allocates after
+/// [`NmvStream::new`] unless the record runs past the expected length.
+#[derive(Debug, Clone)]
+pub struct NmvStream {
+    filters: [WeightingFilter; 3],
+    window: usize,
+    discard: usize,
+    samples: usize,
+    block_sum_sq: [f64; 3],
+    block_len: usize,
+    blocks: [Vec<f64>; 3],
+    first_bad: Option<(usize, usize, f64)>,
+    sample_rate_hz: f64,
+    discard_s: f64,
+    wb: WbSet,
+}
+
+impl NmvStream {
+    /// A stream at `sample_rate_hz` with `options`, with room for the blocks of
+    /// `expected_samples` samples.
+    pub fn new(
+        sample_rate_hz: f64,
+        options: &NmvOptions,
+        expected_samples: usize,
+    ) -> Result<NmvStream, ComfortError> {
+        let filters = [
+            WeightingFilter::new(Weighting::Wd, sample_rate_hz)?,
+            WeightingFilter::new(Weighting::Wd, sample_rate_hz)?,
+            WeightingFilter::new(Weighting::Wb(options.wb), sample_rate_hz)?,
+        ];
+        if !(options.discard_s.is_finite() && options.discard_s >= 0.0) {
+            return Err(ComfortError::BadDiscard(options.discard_s));
+        }
+        let window = (WINDOW_S * sample_rate_hz).round() as usize;
+        let capacity = expected_samples / window.max(1) + 1;
+        Ok(NmvStream {
+            filters,
+            window,
+            discard: (options.discard_s * sample_rate_hz).round() as usize,
+            samples: 0,
+            block_sum_sq: [0.0; 3],
+            block_len: 0,
+            blocks: std::array::from_fn(|_| Vec::with_capacity(capacity)),
+            first_bad: None,
+            sample_rate_hz,
+            discard_s: options.discard_s,
+            wb: options.wb,
+        })
+    }
+
+    /// Takes the next sample `[ax, ay, az]` (m/s^2).
+    pub fn push(&mut self, accel_mps2: [f64; 3]) {
+        if self.first_bad.is_none() {
+            if let Some(axis) = accel_mps2.iter().position(|a| !a.is_finite()) {
+                self.first_bad = Some((axis, self.samples, accel_mps2[axis]));
+            }
+        }
+        for (axis, (&x, filter)) in accel_mps2.iter().zip(&mut self.filters).enumerate() {
+            if self.samples == 0 {
+                filter.settle(x);
+            }
+            let y = filter.step(x);
+            if self.samples >= self.discard {
+                self.block_sum_sq[axis] += y * y;
+            }
+        }
+        if self.samples >= self.discard {
+            self.block_len += 1;
+            if self.block_len == self.window {
+                for (blocks, sum) in self.blocks.iter_mut().zip(&mut self.block_sum_sq) {
+                    blocks.push((*sum / self.window as f64).sqrt());
+                    *sum = 0.0;
+                }
+                self.block_len = 0;
+            }
+        }
+        self.samples += 1;
+    }
+
+    /// Samples taken so far.
+    pub fn samples(&self) -> usize {
+        self.samples
+    }
+
+    /// N_MV of everything pushed so far (whole blocks only).
+    pub fn result(&self) -> Result<NmvResult, ComfortError> {
+        if let Some((axis, index, value)) = self.first_bad {
+            return Err(ComfortError::NonFinite {
+                signal: ["ax_mps2", "ay_mps2", "az_mps2"][axis],
+                index,
+                value,
+            });
+        }
+        if self.blocks[0].is_empty() {
+            return Err(ComfortError::TooShort {
+                samples: self.samples,
+                sample_rate_hz: self.sample_rate_hz,
+                record_s: self.samples as f64 / self.sample_rate_hz,
+                discard_s: self.discard_s,
+                window_s: WINDOW_S,
+                needed: self.discard + self.window,
+            });
+        }
+        let a95 = self
+            .blocks
+            .each_ref()
+            .map(|b| percentile(b, PERCENTILE_FRACTION).unwrap_or(0.0));
+        let [ax95_mps2, ay95_mps2, az95_mps2] = a95;
+        Ok(NmvResult {
+            nmv: 6.0 * (ax95_mps2.powi(2) + ay95_mps2.powi(2) + az95_mps2.powi(2)).sqrt(),
+            ax95_mps2,
+            ay95_mps2,
+            az95_mps2,
+            windows: self.blocks[0].len(),
+            wb: self.wb,
+        })
+    }
+}
+
 /// The rough verbal scale of N_MV (standards reference, confidence M):
 /// below 1 very comfortable, 1-2 comfortable, 2-4 medium, 4-5 uncomfortable,
 /// above 5 very uncomfortable.
@@ -344,6 +465,57 @@ mod tests {
             r.nmv,
             base.nmv
         );
+    }
+
+    #[test]
+    fn the_stream_gives_what_the_whole_record_gives() {
+        let fs = 1000.0;
+        // A record with tones, an offset and a drift, 62.3 s (a partial last block).
+        let n = 62_300;
+        let t = |i: usize| i as f64 / fs;
+        let ax: Vec<f64> = (0..n).map(|i| 0.1 * (7.0 * t(i)).sin() + 0.02).collect();
+        let ay: Vec<f64> = (0..n)
+            .map(|i| 0.3 * (3.1 * t(i)).sin() + 0.05 * (40.0 * t(i)).cos())
+            .collect();
+        let az: Vec<f64> = (0..n)
+            .map(|i| 9.81 + 0.4 * (31.0 * t(i)).sin() * (0.2 * t(i)).cos())
+            .collect();
+        for options in [
+            NmvOptions::default(),
+            NmvOptions {
+                wb: WbSet::Iso,
+                discard_s: 0.0,
+            },
+        ] {
+            let whole = nmv(&ax, &ay, &az, fs, &options).unwrap();
+            let mut stream = NmvStream::new(fs, &options, n).unwrap();
+            for i in 0..n {
+                stream.push([ax[i], ay[i], az[i]]);
+            }
+            let streamed = stream.result().unwrap();
+            assert_eq!(streamed.windows, whole.windows);
+            for (a, b) in [
+                (streamed.nmv, whole.nmv),
+                (streamed.ax95_mps2, whole.ax95_mps2),
+                (streamed.ay95_mps2, whole.ay95_mps2),
+                (streamed.az95_mps2, whole.az95_mps2),
+            ] {
+                assert!((a - b).abs() <= 1e-12 * b.abs().max(1e-9), "{a} vs {b}");
+            }
+        }
+        let mut short = NmvStream::new(fs, &NmvOptions::default(), 10).unwrap();
+        short.push([0.0; 3]);
+        assert!(matches!(short.result(), Err(ComfortError::TooShort { .. })));
+        let mut bad = NmvStream::new(fs, &NmvOptions::default(), 10).unwrap();
+        bad.push([0.0, f64::NAN, 0.0]);
+        assert!(matches!(
+            bad.result(),
+            Err(ComfortError::NonFinite {
+                signal: "ay_mps2",
+                index: 0,
+                ..
+            })
+        ));
     }
 
     #[test]
