@@ -5,5 +5,6 @@ pub mod characterise;
 pub mod his;
 pub mod signals;
 pub mod stroke;
+pub mod vehicle;
 
 pub use stroke::Strokes;
