@@ -7,6 +7,7 @@ pub mod his;
 pub mod signals;
 pub mod stroke;
 pub mod track;
+pub mod vehicle;
 pub mod wind;
 
 pub use stroke::Strokes;
