@@ -1,9 +1,11 @@
-//! hisrig physics and signal processing: HIS hydraulics, excitation signals and
+//! hisrig physics and signal processing: HIS hydraulics, the vehicle, track, wind,
+//! comfort and safety indices, the offline scenarios, excitation signals and
 //! characterisation. Pure computation: no I/O, no threads, no allocation in `step`.
 
 pub mod characterise;
 pub mod comfort;
 pub mod his;
+pub mod scenario;
 pub mod signals;
 pub mod stroke;
 pub mod track;

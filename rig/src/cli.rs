@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-use crate::{bench_cmd, can_cmd, model_sweep, report, simdev_cmd, sweep, track_cmd};
+use crate::{bench_cmd, can_cmd, model_sweep, report, sim, simdev_cmd, sweep, track_cmd};
 
 /// Exit code for a run that completed.
 pub const EXIT_OK: u8 = 0;
@@ -76,6 +76,44 @@ enum Command {
     /// EN 12299 ride comfort of measured car-body floor accelerations.
     #[command(subcommand)]
     Comfort(crate::comfort_cmd::ComfortCommand),
+    /// Offline scenario of the study on the vehicle model (no rig): ride comfort on
+    /// an irregular track, or a crosswind gust. Writes indices.json, history.csv and
+    /// the plots that matter into the run folder.
+    Sim {
+        /// Which scenario.
+        #[arg(value_enum)]
+        scenario: sim::Scenario,
+        /// Train configuration: 1..9 (the study's types; 5 is the standard car) or
+        /// his (soft springs as Type 1, one HIS unit per wheelset).
+        #[arg(long = "type", value_name = "1..9|his")]
+        train: String,
+        /// TOML file with any of [vehicle], [his], [ride], [crosswind], [gust],
+        /// [aero]; missing tables and keys take their defaults.
+        #[arg(long, value_name = "FILE.toml")]
+        config: Option<PathBuf>,
+        /// Simulated time [default: 300 s ride, 20 s crosswind].
+        #[arg(long, value_name = "S")]
+        duration_s: Option<f64>,
+        /// Run folder [default: runs/sim-<scenario>-<type>-<time>].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
+    /// The design study: Types 1-9 and the HIS layout through both scenarios, in
+    /// parallel over the CPUs; study.csv (changes against Type 5) and plots.
+    Study {
+        /// Run folder [default: runs/study-<time>].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Scenario file, as for `hisrig sim`.
+        #[arg(long, value_name = "FILE.toml")]
+        config: Option<PathBuf>,
+        /// Simulated time of each ride run [default: the file's, 300 s].
+        #[arg(long, value_name = "S")]
+        ride_duration_s: Option<f64>,
+        /// Runs at a time [default: one per CPU].
+        #[arg(long, value_name = "N")]
+        jobs: Option<usize>,
+    },
     /// Track irregularities after ERRI B176 (no rig, no hardware).
     #[command(subcommand)]
     Track(track_cmd::TrackCommand),
@@ -316,5 +354,24 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         }) => simdev_cmd::sim_fault_command(&can, kind, value, !off),
         Command::Comfort(cmd) => crate::comfort_cmd::command(&cmd),
         Command::Track(cmd) => track_cmd::command(&cmd),
+        Command::Sim {
+            scenario,
+            train,
+            config,
+            duration_s,
+            out,
+        } => sim::command(
+            scenario,
+            config.as_deref(),
+            &train,
+            duration_s,
+            out.as_deref(),
+        ),
+        Command::Study {
+            out,
+            config,
+            ride_duration_s,
+            jobs,
+        } => sim::study::command(config.as_deref(), out.as_deref(), ride_duration_s, jobs),
     }
 }

@@ -10,6 +10,7 @@ pub mod record;
 pub mod report;
 pub mod rt;
 pub mod run_dir;
+pub mod sim;
 pub mod simdev_cmd;
 pub mod sweep;
 pub mod track_cmd;

@@ -43,7 +43,10 @@ pub const MAX_SAMPLE_RATE_HZ: f64 = 100_000.0;
 /// Which parameter set of the vertical weighting Wb. The sources disagree on which
 /// one EN 12299 prints (they differ by -7.5 % at 4 Hz to +13 % at 16 Hz), so it is
 /// selectable and a result records which one it used.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
 pub enum WbSet {
     /// The EN 12299 set (Q4 0.63, Q5 0.8, Q6 0.8): the default.
     #[default]
