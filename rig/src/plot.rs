@@ -37,6 +37,9 @@ pub struct Series {
     pub colour: Option<usize>,
     /// Draw dashed (a model prediction next to a measurement, say).
     pub dashed: bool,
+    /// Line width in pixels at the reference size (`None`: the default, 2); wide
+    /// vertical strokes make a bar chart.
+    pub line_width_px: Option<u32>,
 }
 
 /// One panel (sub-plot) with axes and several series.
@@ -1027,7 +1030,7 @@ fn draw_panel<DB: DrawingBackend>(
         let line = ShapeStyle {
             color: colour.to_rgba(),
             filled: false,
-            stroke_width: LINE_WIDTH,
+            stroke_width: s.line_width_px.unwrap_or(LINE_WIDTH),
         };
         for run in series_runs {
             let Some(&start) = run.first() else {

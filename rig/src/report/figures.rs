@@ -50,6 +50,7 @@ fn hysteresis(dir: &Path, log: &RunLog, ch: &Characterisation) -> anyhow::Result
                         .collect(),
                     colour: Some(k),
                     dashed: false,
+                    ..Default::default()
                 });
                 series.push(Series {
                     label: format!("{:.3} Hz model", c.freq_hz),
@@ -60,6 +61,7 @@ fn hysteresis(dir: &Path, log: &RunLog, ch: &Characterisation) -> anyhow::Result
                         .collect(),
                     colour: Some(k),
                     dashed: true,
+                    ..Default::default()
                 });
             }
             panels.push(Panel {
@@ -116,6 +118,7 @@ fn dynamic_stiffness(dir: &Path, ch: &Characterisation) -> anyhow::Result<()> {
                     y: cs.iter().map(|c| value(&c.measured[side])).collect(),
                     colour: Some(k),
                     dashed: false,
+                    ..Default::default()
                 });
                 series.push(Series {
                     label: format!("{motion} model"),
@@ -123,6 +126,7 @@ fn dynamic_stiffness(dir: &Path, ch: &Characterisation) -> anyhow::Result<()> {
                     y: cs.iter().map(|c| value(&c.model[side])).collect(),
                     colour: Some(k),
                     dashed: true,
+                    ..Default::default()
                 });
             }
             Panel {

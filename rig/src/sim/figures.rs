@@ -193,13 +193,27 @@ pub fn study_comparison(
         title: format!("Change against Type 5 ({order})"),
         x_label: "configuration (see title)".into(),
         y_label: "change against Type 5 [%]".into(),
+        // Bars drawn as vertical strokes from zero, side by side per configuration
+        // (a NaN between them breaks the line).
         series: quantities
             .iter()
-            .map(|(label, pick)| Series {
-                label: (*label).into(),
-                x: (1..=picked.len()).map(|i| i as f64).collect(),
-                y: picked.iter().map(|r| pick(r)).collect(),
-                ..Default::default()
+            .enumerate()
+            .map(|(j, (label, pick))| {
+                let offset = (j as f64 - 1.0) * 0.12;
+                let mut x = Vec::new();
+                let mut y = Vec::new();
+                for (i, r) in picked.iter().enumerate() {
+                    let at = (i + 1) as f64 + offset;
+                    x.extend([at, at, f64::NAN]);
+                    y.extend([0.0, pick(r), f64::NAN]);
+                }
+                Series {
+                    label: (*label).into(),
+                    x,
+                    y,
+                    line_width_px: Some(28),
+                    ..Default::default()
+                }
             })
             .collect(),
         log_x: false,
