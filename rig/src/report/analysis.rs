@@ -15,8 +15,10 @@ use crate::sweep::program::{Part, Program};
 pub const CHIRP_POINTS_PER_OCTAVE: f64 = 3.0;
 
 /// Longest gap between fresh measurements in an analysed cycle, as a fraction of
-/// its period.
-pub const MAX_GAP_FRACTION: f64 = 0.05;
+/// its period. The trapezoidal first harmonic bridges a gap with a straight line;
+/// over a tenth of a period (36 degrees) that errs by at most about 5 % locally,
+/// under 1 % of the cycle's harmonic.
+pub const MAX_GAP_FRACTION: f64 = 0.1;
 
 /// The two cylinders, in the order of the recorded pairs.
 pub const CYLINDERS: [&str; 2] = ["left", "right"];
