@@ -53,6 +53,9 @@ enum Command {
     /// Work with the numerical HIS model (no rig, no hardware).
     #[command(subcommand)]
     Model(ModelCommand),
+    /// Work with the rail vehicle model (no rig, no hardware).
+    #[command(subcommand)]
+    Vehicle(crate::vehicle_cmd::VehicleCommand),
     /// Facts about the rig's CAN message set.
     #[command(subcommand)]
     Can(CanCommand),
@@ -292,6 +295,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Sweep(args) => sweep::command(&args),
         Command::Report { mcap, out } => report::command(&mcap, out.as_deref()),
         Command::Model(ModelCommand::Sweep(args)) => model_sweep::command(&args),
+        Command::Vehicle(cmd) => crate::vehicle_cmd::command(&cmd),
         Command::Can(CanCommand::Busload { rate_hz, bitrate }) => {
             can_cmd::busload_command(rate_hz, bitrate)
         }

@@ -11,3 +11,4 @@ pub mod rt;
 pub mod run_dir;
 pub mod simdev_cmd;
 pub mod sweep;
+pub mod vehicle_cmd;
