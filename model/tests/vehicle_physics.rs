@@ -8,7 +8,9 @@ use hisrig_model::vehicle::geometry::{
     bending_shape, bogie, wheelset, CB_PITCH, CB_ROLL, CB_TORSION, CB_VB, CB_Y, CB_YAW, CB_Z,
     N_DOF, ROLL, WS_YAW, Y, YAW, Z,
 };
-use hisrig_model::vehicle::modes::{match_reference, modes, HisLinearisation, NOT_MODELLED};
+use hisrig_model::vehicle::modes::{
+    match_reference, modes, static_state, HisLinearisation, NOT_MODELLED,
+};
 use hisrig_model::vehicle::{
     CarBodyLoads, HisSource, TrainType, Vehicle, VehicleInput, VehicleParams, GRAVITY_M_S2, N_STATE,
 };
@@ -277,4 +279,67 @@ fn external_his_forces_equal_to_the_numerical_ones_reproduce_the_numerical_run()
     }
     // The numerical units did work: the strokes moved and forces arose.
     assert!(numerical.his_forces(0)[0].abs() > 100.0);
+}
+
+#[test]
+fn static_roll_ratios_between_train_types_follow_the_study() {
+    // The study's quasi-static roll-angle ratios (vehicle-and-scenarios.md): soft
+    // primary springs (Types 1-3) about 1.7 times the standard car's roll, stiff
+    // ones (Types 7-9) about 0.79 times.
+    let loads = CarBodyLoads {
+        mx_nm: 50e3,
+        ..CarBodyLoads::default()
+    };
+    let roll =
+        |t: TrainType| static_state(&vehicle(t), &loads, HisLinearisation::Omit).unwrap()[CB_ROLL];
+    let (soft, std, stiff) = (
+        roll(TrainType::Type2),
+        roll(TrainType::Type5),
+        roll(TrainType::Type8),
+    );
+    assert!(std > 0.0);
+    assert!(
+        (soft / std / 1.7 - 1.0).abs() < 0.10,
+        "soft/std {}",
+        soft / std
+    );
+    assert!(
+        (stiff / std / 0.79 - 1.0).abs() < 0.05,
+        "stiff/std {}",
+        stiff / std
+    );
+    // The damper curve has no static effect.
+    assert!((roll(TrainType::Type1) / soft - 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn the_static_solution_agrees_with_the_time_simulation() {
+    // Two independent routes to the same equilibrium: the linear solve, and 25 s of
+    // RK4 under a ramped-in moment with the standard dampers (the lower sway mode,
+    // 6-7 % damped, needs about 20 s to settle to 0.1 %).
+    let loads = CarBodyLoads {
+        mx_nm: 50e3,
+        fy_n: 5e3,
+        ..CarBodyLoads::default()
+    };
+    let v = vehicle(TrainType::Type5);
+    let x_static = static_state(&v, &loads, HisLinearisation::Omit).unwrap();
+    let mut sim = v.clone();
+    let mut input = VehicleInput::default();
+    for k in 1..=25000 {
+        let s = (k as f64 * DT_S).min(1.0);
+        input.car_body_loads = CarBodyLoads {
+            mx_nm: loads.mx_nm * s,
+            fy_n: loads.fy_n * s,
+            ..CarBodyLoads::default()
+        };
+        sim.step(&input, DT_S);
+    }
+    for i in [CB_Y, CB_ROLL, bogie(0) + ROLL, bogie(1) + Y] {
+        let (a, b) = (sim.state()[i], x_static[i]);
+        assert!(
+            (a - b).abs() < 0.01 * b.abs().max(1e-6),
+            "dof {i}: {a} vs {b}"
+        );
+    }
 }

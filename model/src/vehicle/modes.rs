@@ -8,6 +8,7 @@ use super::geometry::{
     bogie, wheelset, CB_LB, CB_PITCH, CB_ROLL, CB_TORSION, CB_VB, CB_Y, CB_YAW, CB_Z, N_DOF, PITCH,
     ROLL, WS_YAW, Y, YAW, Z,
 };
+use super::io::CarBodyLoads;
 use super::model::{Diag, Excitation, HisForces, Vehicle, N_STATE, WORK};
 use crate::his::HisParams;
 
@@ -138,18 +139,7 @@ pub enum HisLinearisation {
 /// Eigenvalues of the linearisation (state matrix), all of them.
 pub fn state_matrix(vehicle: &Vehicle, his: HisLinearisation) -> DMatrix<f64> {
     let n = N_STATE - 1; // the contact work is an output, not a state of the dynamics
-    let hp: HisParams = vehicle.config().his;
-    let forces = match his {
-        HisLinearisation::Omit => HisForces::Held(&[[0.0; 2]; 4]),
-        HisLinearisation::DesignFormulas => HisForces::Linear {
-            k_roll_n_per_m: 4.0
-                * hp.polytropic_index
-                * hp.mean_pressure_pa
-                * hp.piston_area_m2.powi(2)
-                / hp.gas_volume_at_mean_m3(),
-            c_heave_n_s_per_m: hp.piston_area_m2.powi(2) * hp.line_resistance(),
-        },
-    };
+    let forces = his_forces(vehicle, his);
     let ex = Excitation::default();
     let mut a = DMatrix::zeros(n, n);
     let mut fp = [0.0; N_STATE];
@@ -169,6 +159,51 @@ pub fn state_matrix(vehicle: &Vehicle, his: HisLinearisation) -> DMatrix<f64> {
         }
     }
     a
+}
+
+/// The static (quasi-static) response of the linearisation to constant car body
+/// loads on perfect track: the state x with A x + b = 0, b the derivative at rest
+/// under the loads. `None` if the linearisation is singular.
+pub fn static_state(
+    vehicle: &Vehicle,
+    loads: &CarBodyLoads,
+    his: HisLinearisation,
+) -> Option<[f64; N_STATE]> {
+    let a = state_matrix(vehicle, his);
+    let n = a.nrows();
+    let ex = Excitation {
+        loads: *loads,
+        ..Excitation::default()
+    };
+    let mut b = [0.0; N_STATE];
+    let mut diag = Diag::default();
+    vehicle.derivative(
+        &[0.0; N_STATE],
+        &ex,
+        his_forces(vehicle, his),
+        &mut b,
+        &mut diag,
+    );
+    let rhs = DVector::from_fn(n, |i, _| -b[i]);
+    let x = a.lu().solve(&rhs)?;
+    let mut out = [0.0; N_STATE];
+    out[..n].copy_from_slice(x.as_slice());
+    Some(out)
+}
+
+fn his_forces(vehicle: &Vehicle, his: HisLinearisation) -> HisForces<'static> {
+    let hp: HisParams = vehicle.config().his;
+    match his {
+        HisLinearisation::Omit => HisForces::Held(&[[0.0; 2]; 4]),
+        HisLinearisation::DesignFormulas => HisForces::Linear {
+            k_roll_n_per_m: 4.0
+                * hp.polytropic_index
+                * hp.mean_pressure_pa
+                * hp.piston_area_m2.powi(2)
+                / hp.gas_volume_at_mean_m3(),
+            c_heave_n_s_per_m: hp.piston_area_m2.powi(2) * hp.line_resistance(),
+        },
+    }
 }
 
 /// The oscillatory modes (one per conjugate pair) below `max_hz`, sorted by
