@@ -688,8 +688,9 @@ impl Vehicle {
     /// are interpolated linearly inside it), with the HIS forces held over the step,
     /// then steps the numerical HIS units with the new strokes.
     ///
-    /// Explicit RK4: the stiffest mechanical eigenvalues are about 170 rad/s, so
-    /// 1 ms is well inside its stability limit. A non-finite input or dt leaves the
+    /// Explicit RK4: the stiffest eigenvalue of the linearisation is about 234 rad/s
+    /// (500 1/s for a yaw damper past blow-off), so 1 ms is well inside its
+    /// stability limit (|lambda dt| about 2.8). A non-finite input or dt leaves the
     /// state unchanged and is flagged `input_rejected`.
     pub fn step(&mut self, input: &VehicleInput, dt_s: f64) -> &VehicleOutput {
         let (u1, du1) = track_vectors(input);
