@@ -215,6 +215,18 @@ fn every_modelled_reference_mode_is_within_ten_percent() {
         );
         assert!(found.damping_ratio > 0.0, "{name} unstable");
     }
+    // Not only the closest: every mode bearing a Table 1 name (both bogies' hunting
+    // and bounce, in and out of phase) is within 10 %.
+    for mode in &m {
+        if let Some(f_ref) = mode.reference_hz() {
+            assert!(
+                (mode.freq_hz / f_ref - 1.0).abs() <= 0.10,
+                "{}: {} Hz vs {f_ref} Hz",
+                mode.name,
+                mode.freq_hz
+            );
+        }
+    }
     // The model is stable: no eigenvalue in the right half plane.
     let a = hisrig_model::vehicle::modes::state_matrix(&v, HisLinearisation::Omit);
     assert!(a.complex_eigenvalues().iter().all(|l| l.re < 0.0));

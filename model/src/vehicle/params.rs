@@ -31,7 +31,8 @@ pub struct VehicleParams {
     /// Car body width (m); used for the crosswind loads, not the dynamics. Given.
     pub car_body_width_m: f64,
     /// Height of the car body centre of mass above rail (m). Assumed: the reference
-    /// proposes 1.8 and says 1.9-2.0 fits the lateral modes best; 1.9 is taken.
+    /// proposes 1.8 and says 1.9-2.0 fits the lateral modes best; 2.0 is taken
+    /// (sway +4 %, roll -1 % against Table 1; 1.9 gives +7 % and -3 %).
     pub car_body_com_height_m: f64,
     /// Height of the passenger floor above rail (m), where floor accelerations are
     /// evaluated. Assumed: a typical high-speed car floor, 1.25 m.
@@ -90,8 +91,9 @@ pub struct VehicleParams {
     pub secondary_height_m: f64,
     /// Height above rail of the bogie centre of mass (m). Assumed: 0.6 (reference).
     pub bogie_com_height_m: f64,
-    /// Lateral semi-spacing of the yaw dampers (m). Assumed: 1.35 m, outboard of
-    /// the air springs as on most high-speed bogies.
+    /// Lateral semi-spacing of the yaw dampers (m). Assumed: 1.2 m, on the frame's
+    /// side beams. The hunting frequency is sensitive to it (1.35 m: 3.3 and 3.1 Hz;
+    /// 1.2 m: 3.6 and 3.5 Hz against Table 1's 3.57 Hz).
     pub yaw_damper_semi_spacing_m: f64,
 
     // ---- primary suspension (per axle box, 8 of them) --------------------------
@@ -195,7 +197,7 @@ impl Default for VehicleParams {
             car_body_length_m: 25.0,
             car_body_height_m: 3.89,
             car_body_width_m: 3.26,
-            car_body_com_height_m: 1.9,
+            car_body_com_height_m: 2.0,
             floor_height_m: 1.25,
             vertical_bending_hz: 12.07,
             torsion_hz: 10.40,
@@ -217,7 +219,7 @@ impl Default for VehicleParams {
             secondary_semi_spacing_m: 1.0,
             secondary_height_m: 0.85,
             bogie_com_height_m: 0.6,
-            yaw_damper_semi_spacing_m: 1.35,
+            yaw_damper_semi_spacing_m: 1.2,
             k1z_n_per_m: 1.0e6,
             k1y_coil_n_per_m: 0.3e6,
             k1x_coil_n_per_m: 0.3e6,
