@@ -199,6 +199,33 @@ fn bounce_is_at_the_series_spring_frequency_of_the_reference() {
 }
 
 #[test]
+fn bogie_bounce_matches_the_reference_hand_check() {
+    // Reference: bogie bounce 5.77 Hz undamped (four primary springs and two air
+    // springs on 3500 kg), 5.42 Hz with the std primary dampers.
+    let p = VehicleParams::default();
+    let f_hand = ((4.0 * p.k1z_n_per_m + 2.0 * p.k2z_n_per_m) / p.bogie_mass_kg).sqrt() / TAU;
+    assert!((f_hand - 5.77).abs() < 0.01, "{f_hand}");
+    let m = modes(&vehicle(TrainType::Type5), HisLinearisation::Omit, 30.0);
+    for b in m.iter().filter(|m| m.name == "bogie bounce") {
+        assert!(
+            (b.undamped_hz / f_hand - 1.0).abs() < 0.02,
+            "{}",
+            b.undamped_hz
+        );
+        assert!((b.freq_hz / 5.42 - 1.0).abs() < 0.02, "{}", b.freq_hz);
+    }
+    // Halving k1z (Type 2) lowers it as the square root of the stiffness predicts.
+    let f_soft = ((2.0 * p.k1z_n_per_m + 2.0 * p.k2z_n_per_m) / p.bogie_mass_kg).sqrt() / TAU;
+    let m = modes(&vehicle(TrainType::Type2), HisLinearisation::Omit, 30.0);
+    let b = m.iter().find(|m| m.name == "bogie bounce").unwrap();
+    assert!(
+        (b.undamped_hz / f_soft - 1.0).abs() < 0.02,
+        "{} vs {f_soft}",
+        b.undamped_hz
+    );
+}
+
+#[test]
 fn every_modelled_reference_mode_is_within_ten_percent() {
     let v = vehicle(TrainType::Type5);
     let m = modes(&v, HisLinearisation::Omit, 30.0);
@@ -281,7 +308,7 @@ fn external_his_forces_equal_to_the_numerical_ones_reproduce_the_numerical_run()
         let mut input = symmetric_bump_input(&numerical, t);
         input.car_body_loads.mx_nm = 40e3 * (PI * t).sin();
         for j in 0..4 {
-            external.set_external_his_forces(j, numerical.his_forces(j));
+            assert!(external.set_external_his_forces(j, numerical.his_forces(j)));
         }
         let a = *numerical.step(&input, DT_S);
         let b = *external.step(&input, DT_S);
@@ -289,6 +316,9 @@ fn external_his_forces_equal_to_the_numerical_ones_reproduce_the_numerical_run()
         assert_eq!(a.wheel_forces_n, b.wheel_forces_n);
         assert_eq!(a.strokes, b.strokes);
     }
+    // Refused: non-finite forces, a wheelset without an external unit.
+    assert!(!external.set_external_his_forces(0, [f64::NAN, 0.0]));
+    assert!(!numerical.set_external_his_forces(0, [1.0, 1.0]));
     // The numerical units did work: the strokes moved and forces arose.
     assert!(numerical.his_forces(0)[0].abs() > 100.0);
 }

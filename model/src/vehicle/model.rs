@@ -4,6 +4,11 @@
 //! Coordinates are measured from the static equilibrium under gravity: the spring
 //! preloads balance the weights, so gravity appears only through the geometric
 //! (preload) stiffness of roll and pitch, and the zero state is at rest.
+//!
+//! Left out, as small at this car's proportions: the wheelsets' gravitational
+//! stiffness (about W lambda / b0, 15 kN/m against 13 MN/m of lateral guidance), their
+//! spin gyroscopics (roll is prescribed), f33 spin creep, and the longitudinal
+//! displacement of points off the car body's neutral axis when it bends.
 
 use super::config::{DamperCurve, HisSource, PrimaryVertical, VehicleConfig};
 use super::geometry::{
@@ -517,20 +522,28 @@ impl Vehicle {
 
     /// Supplies the forces [F_L, F_R] (N, HIS sign convention, i.e. as
     /// `HisOutput::f_l_n`) of an `External` HIS unit at `wheelset`, held over the
-    /// next step. Ignored for wheelsets without an external unit.
-    pub fn set_external_his_forces(&mut self, wheelset: usize, forces_n: [f64; 2]) {
-        if let Some(PrimaryVertical::SpringHis(HisSource::External)) =
-            self.config.primary.get(wheelset)
-        {
-            if forces_n.iter().all(|f| f.is_finite()) {
-                self.external[wheelset] = forces_n;
-            }
+    /// next step (and every later one until replaced).
+    ///
+    /// Returns false, keeping the previous forces, when the wheelset has no external
+    /// unit or a force is not finite, so the loop can treat it as a fault.
+    pub fn set_external_his_forces(&mut self, wheelset: usize, forces_n: [f64; 2]) -> bool {
+        let external = matches!(
+            self.config.primary.get(wheelset),
+            Some(PrimaryVertical::SpringHis(HisSource::External))
+        );
+        let accepted = external && forces_n.iter().all(|f| f.is_finite());
+        if accepted {
+            self.external[wheelset] = forces_n;
         }
+        accepted
     }
 
     /// The HIS forces [F_L, F_R] at `wheelset` that the next step will apply.
+    ///
+    /// # Panics
+    /// If `wheelset` is not 0..4.
     pub fn his_forces(&self, wheelset: usize) -> [f64; 2] {
-        self.current_his_forces()[wheelset.min(3)]
+        self.current_his_forces()[wheelset]
     }
 
     fn current_his_forces(&self) -> [[f64; 2]; 4] {
