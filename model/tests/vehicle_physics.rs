@@ -8,7 +8,9 @@ use hisrig_model::vehicle::geometry::{
     bending_shape, bogie, wheelset, CB_PITCH, CB_ROLL, CB_TORSION, CB_VB, CB_Y, CB_YAW, CB_Z,
     N_DOF, ROLL, WS_YAW, Y, YAW, Z,
 };
-use hisrig_model::vehicle::modes::{match_reference, modes, HisLinearisation, NOT_MODELLED};
+use hisrig_model::vehicle::modes::{
+    match_reference, modes, static_state, HisLinearisation, NOT_MODELLED,
+};
 use hisrig_model::vehicle::{
     CarBodyLoads, HisSource, TrainType, Vehicle, VehicleInput, VehicleParams, GRAVITY_M_S2, N_STATE,
 };
@@ -197,6 +199,33 @@ fn bounce_is_at_the_series_spring_frequency_of_the_reference() {
 }
 
 #[test]
+fn bogie_bounce_matches_the_reference_hand_check() {
+    // Reference: bogie bounce 5.77 Hz undamped (four primary springs and two air
+    // springs on 3500 kg), 5.42 Hz with the std primary dampers.
+    let p = VehicleParams::default();
+    let f_hand = ((4.0 * p.k1z_n_per_m + 2.0 * p.k2z_n_per_m) / p.bogie_mass_kg).sqrt() / TAU;
+    assert!((f_hand - 5.77).abs() < 0.01, "{f_hand}");
+    let m = modes(&vehicle(TrainType::Type5), HisLinearisation::Omit, 30.0);
+    for b in m.iter().filter(|m| m.name == "bogie bounce") {
+        assert!(
+            (b.undamped_hz / f_hand - 1.0).abs() < 0.02,
+            "{}",
+            b.undamped_hz
+        );
+        assert!((b.freq_hz / 5.42 - 1.0).abs() < 0.02, "{}", b.freq_hz);
+    }
+    // Halving k1z (Type 2) lowers it as the square root of the stiffness predicts.
+    let f_soft = ((2.0 * p.k1z_n_per_m + 2.0 * p.k2z_n_per_m) / p.bogie_mass_kg).sqrt() / TAU;
+    let m = modes(&vehicle(TrainType::Type2), HisLinearisation::Omit, 30.0);
+    let b = m.iter().find(|m| m.name == "bogie bounce").unwrap();
+    assert!(
+        (b.undamped_hz / f_soft - 1.0).abs() < 0.02,
+        "{} vs {f_soft}",
+        b.undamped_hz
+    );
+}
+
+#[test]
 fn every_modelled_reference_mode_is_within_ten_percent() {
     let v = vehicle(TrainType::Type5);
     let m = modes(&v, HisLinearisation::Omit, 30.0);
@@ -212,6 +241,18 @@ fn every_modelled_reference_mode_is_within_ten_percent() {
             found.freq_hz
         );
         assert!(found.damping_ratio > 0.0, "{name} unstable");
+    }
+    // Not only the closest: every mode bearing a Table 1 name (both bogies' hunting
+    // and bounce, in and out of phase) is within 10 %.
+    for mode in &m {
+        if let Some(f_ref) = mode.reference_hz() {
+            assert!(
+                (mode.freq_hz / f_ref - 1.0).abs() <= 0.10,
+                "{}: {} Hz vs {f_ref} Hz",
+                mode.name,
+                mode.freq_hz
+            );
+        }
     }
     // The model is stable: no eigenvalue in the right half plane.
     let a = hisrig_model::vehicle::modes::state_matrix(&v, HisLinearisation::Omit);
@@ -267,7 +308,7 @@ fn external_his_forces_equal_to_the_numerical_ones_reproduce_the_numerical_run()
         let mut input = symmetric_bump_input(&numerical, t);
         input.car_body_loads.mx_nm = 40e3 * (PI * t).sin();
         for j in 0..4 {
-            external.set_external_his_forces(j, numerical.his_forces(j));
+            assert!(external.set_external_his_forces(j, numerical.his_forces(j)));
         }
         let a = *numerical.step(&input, DT_S);
         let b = *external.step(&input, DT_S);
@@ -275,6 +316,72 @@ fn external_his_forces_equal_to_the_numerical_ones_reproduce_the_numerical_run()
         assert_eq!(a.wheel_forces_n, b.wheel_forces_n);
         assert_eq!(a.strokes, b.strokes);
     }
+    // Refused: non-finite forces, a wheelset without an external unit.
+    assert!(!external.set_external_his_forces(0, [f64::NAN, 0.0]));
+    assert!(!numerical.set_external_his_forces(0, [1.0, 1.0]));
     // The numerical units did work: the strokes moved and forces arose.
     assert!(numerical.his_forces(0)[0].abs() > 100.0);
+}
+
+#[test]
+fn static_roll_ratios_between_train_types_follow_the_study() {
+    // The study's quasi-static roll-angle ratios (vehicle-and-scenarios.md): soft
+    // primary springs (Types 1-3) about 1.7 times the standard car's roll, stiff
+    // ones (Types 7-9) about 0.79 times.
+    let loads = CarBodyLoads {
+        mx_nm: 50e3,
+        ..CarBodyLoads::default()
+    };
+    let roll =
+        |t: TrainType| static_state(&vehicle(t), &loads, HisLinearisation::Omit).unwrap()[CB_ROLL];
+    let (soft, std, stiff) = (
+        roll(TrainType::Type2),
+        roll(TrainType::Type5),
+        roll(TrainType::Type8),
+    );
+    assert!(std > 0.0);
+    assert!(
+        (soft / std / 1.7 - 1.0).abs() < 0.10,
+        "soft/std {}",
+        soft / std
+    );
+    assert!(
+        (stiff / std / 0.79 - 1.0).abs() < 0.05,
+        "stiff/std {}",
+        stiff / std
+    );
+    // The damper curve has no static effect.
+    assert!((roll(TrainType::Type1) / soft - 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn the_static_solution_agrees_with_the_time_simulation() {
+    // Two independent routes to the same equilibrium: the linear solve, and 25 s of
+    // RK4 under a ramped-in moment with the standard dampers (the lower sway mode,
+    // 6-7 % damped, needs about 20 s to settle to 0.1 %).
+    let loads = CarBodyLoads {
+        mx_nm: 50e3,
+        fy_n: 5e3,
+        ..CarBodyLoads::default()
+    };
+    let v = vehicle(TrainType::Type5);
+    let x_static = static_state(&v, &loads, HisLinearisation::Omit).unwrap();
+    let mut sim = v.clone();
+    let mut input = VehicleInput::default();
+    for k in 1..=25000 {
+        let s = (k as f64 * DT_S).min(1.0);
+        input.car_body_loads = CarBodyLoads {
+            mx_nm: loads.mx_nm * s,
+            fy_n: loads.fy_n * s,
+            ..CarBodyLoads::default()
+        };
+        sim.step(&input, DT_S);
+    }
+    for i in [CB_Y, CB_ROLL, bogie(0) + ROLL, bogie(1) + Y] {
+        let (a, b) = (sim.state()[i], x_static[i]);
+        assert!(
+            (a - b).abs() < 0.01 * b.abs().max(1e-6),
+            "dof {i}: {a} vs {b}"
+        );
+    }
 }

@@ -14,3 +14,4 @@ pub mod sim;
 pub mod simdev_cmd;
 pub mod sweep;
 pub mod track_cmd;
+pub mod vehicle_cmd;
