@@ -26,9 +26,9 @@ pub struct VehicleParams {
     pub car_body_iz_kg_m2: f64,
     /// Car body length (m); sets the flexible mode shapes (uniform beam). Given.
     pub car_body_length_m: f64,
-    /// Car body height (m); used for the crosswind loads, not the dynamics. Given.
+    /// Car body height (m). Given; for the record: the dynamics do not use it, and the crosswind loads take their reference height from `[aero]`.
     pub car_body_height_m: f64,
-    /// Car body width (m); used for the crosswind loads, not the dynamics. Given.
+    /// Car body width (m). Given; for the record: the dynamics do not use it, and the crosswind loads take their reference width from `[aero]`.
     pub car_body_width_m: f64,
     /// Height of the car body centre of mass above rail (m). Assumed: the reference
     /// proposes 1.8 and says 1.9-2.0 fits the lateral modes best; 2.0 is taken
@@ -179,12 +179,6 @@ pub struct VehicleParams {
     // ---- operation ----------------------------------------------------------------
     /// Running speed (km/h). Given: 350 km/h.
     pub speed_km_h: f64,
-    /// Wind coefficient Cy (lateral force) (-). Given; used by the crosswind scenario.
-    pub wind_cy: f64,
-    /// Wind coefficient Cz (lift) (-). Given; used by the crosswind scenario.
-    pub wind_cz: f64,
-    /// Wind coefficient Cm (roll moment) (-). Given; used by the crosswind scenario.
-    pub wind_cm: f64,
 }
 
 impl Default for VehicleParams {
@@ -251,9 +245,6 @@ impl Default for VehicleParams {
             kalker_f23_n_m: 21.0e3,
             kalker_reference_load_n: 57.2e3,
             speed_km_h: 350.0,
-            wind_cy: 0.32,
-            wind_cz: 0.22,
-            wind_cm: 0.03,
         }
     }
 }
@@ -361,9 +352,6 @@ impl VehicleParams {
             kalker_f23_n_m: 0.0, 1e8;
             kalker_reference_load_n: 1e3, 1e6;
             speed_km_h: 1.0, 600.0;
-            wind_cy: 0.0, 10.0;
-            wind_cz: -10.0, 10.0;
-            wind_cm: -10.0, 10.0;
         )
         .to_vec()
     }
@@ -500,6 +488,15 @@ mod tests {
     #[test]
     fn defaults_are_valid() {
         VehicleParams::default().validate().unwrap();
+    }
+
+    #[test]
+    fn the_example_file_is_the_defaults() {
+        let text = include_str!("../../vehicle.example.toml");
+        assert_eq!(
+            VehicleParams::from_toml_str(text).unwrap(),
+            VehicleParams::default()
+        );
     }
 
     #[test]
