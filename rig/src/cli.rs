@@ -32,6 +32,10 @@ enum Command {
     /// Roll/heave characterisation sweep through the real-time loop and the safety
     /// layer (simulated device by default, or a rig over CAN), recorded to MCAP.
     ///
+    /// The run folder gets config.toml, run.mcap (opens in Foxglove) and the report:
+    /// summary.csv, report.md, events.csv, hysteresis.png, dynamic_stiffness.png,
+    /// timing.png (see `hisrig report`).
+    ///
     /// Exit codes: 0 completed, 1 error, 2 bad input (nothing moved), 3 interrupted
     /// (safe stop done), 4 fault (safe stop done), 5 e-stop, 6 pre-run checks failed
     /// (nothing moved).
