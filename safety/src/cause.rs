@@ -149,6 +149,28 @@ pub enum Cause {
     EStopRequested,
     /// The device reports that it is emergency-stopped.
     DeviceEStop,
+    /// The HPU status is older than `hpu.link_timeout_s` (infinite: never read).
+    HpuLinkLost {
+        /// Its age (s).
+        age_s: f64,
+        /// The limit (s).
+        limit_s: f64,
+    },
+    /// The e-stop chain or the door interlock is open.
+    HpuInterlockOpen,
+    /// The HPU reports an alarm.
+    HpuAlarm {
+        /// Its alarm bits (see the HPU register map).
+        bits: u16,
+    },
+    /// The HPU supply pressure is below `hpu.min_supply_pressure_pa`, or the pump
+    /// is not running.
+    HpuPressureLow {
+        /// The supply pressure (Pa).
+        pressure_pa: f64,
+        /// The minimum (Pa).
+        min_pa: f64,
+    },
 }
 
 impl Cause {
@@ -194,6 +216,10 @@ impl Cause {
             | (DeviceNotEnabled { .. }, DeviceNotEnabled { .. })
             | (DeviceNotReady { .. }, DeviceNotReady { .. })
             | (EStopRequested, EStopRequested)
+            | (HpuLinkLost { .. }, HpuLinkLost { .. })
+            | (HpuInterlockOpen, HpuInterlockOpen)
+            | (HpuAlarm { .. }, HpuAlarm { .. })
+            | (HpuPressureLow { .. }, HpuPressureLow { .. })
             | (DeviceEStop, DeviceEStop) => true,
             _ => false,
         }
@@ -296,6 +322,29 @@ impl std::fmt::Display for Cause {
             },
             Cause::EStopRequested => write!(f, "e-stop requested"),
             Cause::DeviceEStop => write!(f, "device e-stop"),
+            Cause::HpuLinkLost { age_s, limit_s } => {
+                if age_s.is_finite() {
+                    write!(
+                        f,
+                        "HPU link lost: status {:.0} ms old (limit {:.0} ms)",
+                        age_s * 1e3,
+                        limit_s * 1e3
+                    )
+                } else {
+                    write!(f, "no HPU status")
+                }
+            }
+            Cause::HpuInterlockOpen => write!(f, "HPU interlock chain open (e-stop or door)"),
+            Cause::HpuAlarm { bits } => write!(f, "HPU alarm (bits 0x{bits:04X})"),
+            Cause::HpuPressureLow {
+                pressure_pa,
+                min_pa,
+            } => write!(
+                f,
+                "HPU supply pressure {:.2} MPa below {:.2} MPa",
+                pressure_pa / 1e6,
+                min_pa / 1e6
+            ),
         }
     }
 }
@@ -436,6 +485,16 @@ mod tests {
             },
             Cause::EStopRequested,
             Cause::DeviceEStop,
+            Cause::HpuInterlockOpen,
+            Cause::HpuAlarm { bits: 1 },
+            Cause::HpuLinkLost {
+                age_s: 0.7,
+                limit_s: 0.5,
+            },
+            Cause::HpuPressureLow {
+                pressure_pa: 0.0,
+                min_pa: 1e7,
+            },
         ];
         for c in all {
             assert!(!c.to_string().is_empty());

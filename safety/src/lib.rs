@@ -22,6 +22,7 @@
 
 pub mod cause;
 pub mod envelope;
+pub mod hpu;
 pub mod limits;
 pub mod list;
 pub mod observation;
@@ -33,6 +34,7 @@ pub mod watchdog;
 
 pub use cause::{Cause, Causes, Sensor};
 pub use envelope::{AxisEnvelope, Envelope, LimitFlags, Limited, Setpoint};
+pub use hpu::{HpuLimits, HpuObservation};
 pub use limits::{ActuatorLimits, Limits, LimitsError};
 pub use list::FixedList;
 pub use observation::{

@@ -19,6 +19,16 @@ pub enum LimitsError {
         /// Why it is refused, with the allowed range.
         reason: String,
     },
+    /// An `[hpu]` key has a value outside its allowed range.
+    #[error("hpu.{key} = {value}: {reason}")]
+    Hpu {
+        /// The key at fault, e.g. `link_timeout_s`.
+        key: &'static str,
+        /// Its value.
+        value: f64,
+        /// Why it is refused, with the allowed range.
+        reason: String,
+    },
     /// The loop's cycle period cannot work with these limits.
     #[error("cycle period dt_s = {dt_s}: {reason}")]
     Period {

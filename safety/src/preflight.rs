@@ -27,11 +27,14 @@ pub enum Check {
     AtRest,
     /// No receive-error watchdog has tripped.
     LinkHealthy,
+    /// Only with an HPU configured: its link fresh, the interlock chain closed, no
+    /// alarm, the pump running and the supply at pressure.
+    HpuReady,
 }
 
 impl Check {
     /// Every check, in the order they are reported.
-    pub const ALL: [Check; 8] = [
+    pub const ALL: [Check; 9] = [
         Check::DevicePresent,
         Check::DeviceReady,
         Check::DeviceEnabled,
@@ -40,6 +43,7 @@ impl Check {
         Check::LoadsNearZero,
         Check::AtRest,
         Check::LinkHealthy,
+        Check::HpuReady,
     ];
 
     fn index(self) -> usize {
@@ -57,13 +61,14 @@ impl Check {
             Check::LoadsNearZero => "loads near zero",
             Check::AtRest => "actuators at rest",
             Check::LinkHealthy => "link healthy",
+            Check::HpuReady => "HPU at pressure, interlock closed",
         }
     }
 }
 
 /// A set of checks (a bit set).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
-pub struct CheckSet(u8);
+pub struct CheckSet(u16);
 
 impl CheckSet {
     /// True when `check` is in the set.
@@ -100,7 +105,7 @@ impl std::fmt::Display for CheckSet {
 /// The outcome of the pre-run checks: for each failed check, the first reason.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PreflightReport {
-    findings: [Option<Cause>; 8],
+    findings: [Option<Cause>; 9],
 }
 
 impl PreflightReport {
@@ -142,7 +147,7 @@ impl PreflightReport {
     }
 
     /// Records `cause` against `check`, keeping the first reason.
-    fn fail(&mut self, check: Check, cause: Cause) {
+    pub(crate) fn fail(&mut self, check: Check, cause: Cause) {
         let slot = &mut self.findings[check.index()];
         if slot.is_none() {
             *slot = Some(cause);

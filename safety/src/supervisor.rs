@@ -22,7 +22,11 @@
 //! in use (Armed, Running, Stopping) also: stale feedback, status or pressures;
 //! invalid or out-of-limit measurements; receive errors above the rate; the
 //! device not Enabled within `enable_timeout_s` of arming, or Disabled after it
-//! was; and in Running a non-finite request.
+//! was; and in Running a non-finite request. With an HPU configured
+//! ([`Supervisor::with_hpu`]), in use also: the HPU link older than
+//! `link_timeout_s`, the interlock chain open, an HPU alarm, the supply below
+//! `min_supply_pressure_pa` or the pump stopped; arming and starting need all of
+//! these clear ([`Check::HpuReady`]).
 //!
 //! # Reset rules
 //! Reset is accepted in Fault or EStop when
@@ -42,6 +46,7 @@
 
 use crate::cause::{Cause, Causes, Sensor};
 use crate::envelope::{check_measurements, Envelope, LimitFlags, Setpoint};
+use crate::hpu::{check_hpu, HpuLimits, HpuObservation};
 use crate::limits::{Limits, LimitsError};
 use crate::list::FixedList;
 use crate::observation::{DeviceState, Observation, Side};
@@ -140,6 +145,8 @@ pub struct Supervisor {
     reset_requested_at_s: f64,
     sent: Sent,
     events: Events,
+    /// The HPU, when one is configured: its limits and latest observation.
+    hpu: Option<(HpuLimits, HpuObservation)>,
 }
 
 impl Supervisor {
@@ -166,7 +173,37 @@ impl Supervisor {
             reset_requested_at_s: f64::NAN,
             sent: Sent::default(),
             events: Events::new(),
+            hpu: None,
         })
+    }
+
+    /// The same supervisor watching a hydraulic power unit as well (validated
+    /// `limits`): arming needs it ready, and in use its loss is a fault (see
+    /// [`crate::hpu`]). Feed it with [`Supervisor::observe_hpu`] each cycle.
+    pub fn with_hpu(mut self, limits: HpuLimits) -> Result<Supervisor, LimitsError> {
+        limits.validate()?;
+        self.hpu = Some((limits, HpuObservation::default()));
+        Ok(self)
+    }
+
+    /// True when an HPU is configured.
+    pub fn has_hpu(&self) -> bool {
+        self.hpu.is_some()
+    }
+
+    /// Takes in the latest HPU state; call it before [`Supervisor::observe`] of the
+    /// same cycle, which checks it. Ignored without an HPU configured.
+    pub fn observe_hpu(&mut self, obs: &HpuObservation) {
+        if let Some((_, o)) = &mut self.hpu {
+            *o = *obs;
+        }
+    }
+
+    /// The HPU causes present now (none without an HPU configured).
+    fn check_hpu(&self, causes: &mut Causes) {
+        if let Some((limits, obs)) = &self.hpu {
+            check_hpu(limits, obs, self.now_s, causes);
+        }
     }
 
     /// The limits.
@@ -215,7 +252,13 @@ impl Supervisor {
     /// The pre-run checks on the latest observation (all of them; arming waives
     /// [`Check::DeviceEnabled`]).
     pub fn preflight(&self) -> PreflightReport {
-        preflight(&self.limits, &self.obs, self.now_s, &self.rest, &self.link)
+        let mut report = preflight(&self.limits, &self.obs, self.now_s, &self.rest, &self.link);
+        let mut causes = Causes::new();
+        self.check_hpu(&mut causes);
+        if let Some(c) = causes.first() {
+            report.fail(Check::HpuReady, c);
+        }
+        report
     }
 
     /// Takes in this cycle's measurements (`now_s`: the loop's monotonic time) and
@@ -260,6 +303,7 @@ impl Supervisor {
             check_freshness(&self.limits, obs, now_s, &mut causes);
             check_measurements(&self.limits, obs, &mut causes);
             self.link.check(&mut causes);
+            self.check_hpu(&mut causes);
             if let Some(c) = self.check_enabled(now_s, obs) {
                 causes.push(c);
             }
@@ -370,6 +414,7 @@ impl Supervisor {
         check_freshness(&self.limits, &self.obs, self.now_s, &mut present);
         check_measurements(&self.limits, &self.obs, &mut present);
         self.link.check(&mut present);
+        self.check_hpu(&mut present);
         for latched in self.machine.latched().iter() {
             if latched.is_device_side() {
                 continue;
