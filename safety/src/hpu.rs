@@ -76,8 +76,8 @@ impl HpuLimits {
 /// the rest says nothing).
 pub fn check_hpu(limits: &HpuLimits, obs: &HpuObservation, now_s: f64, causes: &mut Causes) {
     let age = age_s(obs.received_s, now_s);
-    // `!(age <= limit)`: a NaN age is stale too.
-    if !(age <= limits.link_timeout_s) {
+    // A NaN age is stale too.
+    if age.is_nan() || age > limits.link_timeout_s {
         causes.push(Cause::HpuLinkLost {
             age_s: age,
             limit_s: limits.link_timeout_s,
@@ -93,7 +93,7 @@ pub fn check_hpu(limits: &HpuLimits, obs: &HpuObservation, now_s: f64, causes: &
         });
     }
     let p = obs.supply_pressure_pa;
-    if !obs.pump_running || !(p >= limits.min_supply_pressure_pa) {
+    if !obs.pump_running || p.is_nan() || p < limits.min_supply_pressure_pa {
         causes.push(Cause::HpuPressureLow {
             pressure_pa: p,
             min_pa: limits.min_supply_pressure_pa,
