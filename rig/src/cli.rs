@@ -79,6 +79,20 @@ enum Command {
     /// Track irregularities after ERRI B176 (no rig, no hardware).
     #[command(subcommand)]
     Track(track_cmd::TrackCommand),
+    /// The hydraulic power unit over RS-485 / Modbus RTU: status, pump start/stop
+    /// (register map: drivers/hpu-registers.md).
+    #[command(subcommand)]
+    Hpu(crate::hpu_cmd::HpuCommand),
+    /// Run the simulated HPU on a serial port (same register map, fault injection).
+    Simhpu {
+        #[command(flatten)]
+        port: crate::hpu_cmd::PortArgs,
+        /// Switch a fault on a given time after the pump first runs: KIND@SECONDS,
+        /// KIND one of filter-alarm, level-alarm, temperature-alarm, pressure-loss,
+        /// estop-open, door-open, or silence:MS (repeatable).
+        #[arg(long, value_name = "KIND@S")]
+        fault_after: Vec<String>,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -316,5 +330,9 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         }) => simdev_cmd::sim_fault_command(&can, kind, value, !off),
         Command::Comfort(cmd) => crate::comfort_cmd::command(&cmd),
         Command::Track(cmd) => track_cmd::command(&cmd),
+        Command::Hpu(cmd) => crate::hpu_cmd::command(&cmd),
+        Command::Simhpu { port, fault_after } => {
+            crate::hpu_cmd::simhpu_command(&port, &fault_after)
+        }
     }
 }

@@ -4,6 +4,7 @@ pub mod bench_cmd;
 pub mod can_cmd;
 pub mod cli;
 pub mod comfort_cmd;
+pub mod hpu_cmd;
 pub mod model_sweep;
 pub mod plot;
 pub mod record;

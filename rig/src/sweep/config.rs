@@ -4,9 +4,10 @@
 
 use std::path::Path;
 
+use hisrig_drivers::hpu::HpuPort;
 use hisrig_drivers::simdev::SimDeviceConfig;
 use hisrig_model::his::HisParams;
-use hisrig_safety::Limits;
+use hisrig_safety::{HpuLimits, Limits};
 use serde::{Deserialize, Serialize};
 
 /// The whole rig config.
@@ -23,6 +24,103 @@ pub struct RigConfig {
     pub simdev: SimDeviceConfig,
     /// The HIS unit (the simulated device's, and the model's prediction).
     pub his: HisParams,
+    /// The hydraulic power unit and interlock chain over Modbus RTU.
+    pub hpu: HpuSection,
+}
+
+/// `[hpu]`: the hydraulic power unit on a serial port (Modbus RTU).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HpuSection {
+    /// Watch the HPU during sweeps (arming needs it at pressure, its loss faults).
+    pub enabled: bool,
+    /// Serial device of the RS-485 adapter.
+    pub port: String,
+    /// Baud rate (8N1), 1200..=921600.
+    pub baud: u32,
+    /// Modbus unit id of the HPU, 1..=247.
+    pub unit: u8,
+    /// Status polls per second, [1, 100].
+    pub poll_hz: f64,
+    /// Longest wait for one reply (s), [0.01, 2].
+    pub reply_timeout_s: f64,
+    /// Oldest HPU status the safety layer accepts (s), [0.05, 10], above
+    /// the poll period plus the reply timeout.
+    pub link_timeout_s: f64,
+    /// Lowest supply pressure to arm and keep running (Pa), (0, 40e6].
+    pub min_supply_pressure_pa: f64,
+}
+
+impl Default for HpuSection {
+    fn default() -> Self {
+        let l = HpuLimits::default();
+        HpuSection {
+            enabled: false,
+            port: "/dev/ttyUSB0".into(),
+            baud: 115_200,
+            unit: 1,
+            poll_hz: 20.0,
+            reply_timeout_s: 0.1,
+            link_timeout_s: l.link_timeout_s,
+            min_supply_pressure_pa: l.min_supply_pressure_pa,
+        }
+    }
+}
+
+impl HpuSection {
+    /// The safety layer's HPU limits.
+    pub fn limits(&self) -> HpuLimits {
+        HpuLimits {
+            link_timeout_s: self.link_timeout_s,
+            min_supply_pressure_pa: self.min_supply_pressure_pa,
+        }
+    }
+
+    /// The serial port and unit.
+    pub fn port(&self) -> HpuPort {
+        HpuPort {
+            path: self.port.clone(),
+            baud: self.baud,
+            unit: self.unit,
+            reply_timeout_s: self.reply_timeout_s,
+        }
+    }
+
+    /// Checks every key (as `hpu.KEY`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.port.is_empty() {
+            return Err(bad("hpu.port", "\"\"", "must name a serial device"));
+        }
+        if !(1200..=921_600).contains(&self.baud) {
+            return Err(bad("hpu.baud", self.baud, "must be in [1200, 921600]"));
+        }
+        if !(1..=247).contains(&self.unit) {
+            return Err(bad("hpu.unit", self.unit, "must be in [1, 247]"));
+        }
+        if !(self.poll_hz.is_finite() && (1.0..=100.0).contains(&self.poll_hz)) {
+            return Err(bad("hpu.poll_hz", self.poll_hz, "must be in [1, 100] Hz"));
+        }
+        let r = self.reply_timeout_s;
+        if !(r.is_finite() && (0.01..=2.0).contains(&r)) {
+            return Err(bad("hpu.reply_timeout_s", r, "must be in [0.01, 2] s"));
+        }
+        self.limits()
+            .validate()
+            .map_err(|e| ConfigError(e.to_string()))?;
+        // One lost reply must not trip the link watchdog by itself.
+        let need = 1.0 / self.poll_hz + r;
+        if self.link_timeout_s <= need {
+            return Err(bad(
+                "hpu.link_timeout_s",
+                self.link_timeout_s,
+                &format!(
+                    "must exceed one poll period plus the reply timeout ({need} s at hpu.poll_hz = {} and hpu.reply_timeout_s = {r})",
+                    self.poll_hz
+                ),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// `[rig]`.
@@ -157,6 +255,7 @@ impl RigConfig {
         self.his
             .validate()
             .map_err(|e| ConfigError(e.to_string()))?;
+        self.hpu.validate()?;
         Ok(())
     }
 }
@@ -197,6 +296,26 @@ mod tests {
             .starts_with("rig.rate_hz = 50000"));
         let c: RigConfig = toml::from_str("[rig]\ndevice = \"usb\"\n").unwrap();
         assert!(c.validate().unwrap_err().0.starts_with("rig.device = usb"));
+        let c: RigConfig = toml::from_str("[hpu]\nunit = 0\n").unwrap();
+        assert_eq!(
+            c.validate().unwrap_err().0,
+            "hpu.unit = 0: must be in [1, 247]"
+        );
+        let c: RigConfig = toml::from_str("[hpu]\nlink_timeout_s = 0.1\n").unwrap();
+        assert!(
+            c.validate()
+                .unwrap_err()
+                .0
+                .starts_with("hpu.link_timeout_s = 0.1: must exceed one poll period"),
+            "{:?}",
+            c.validate()
+        );
+        let c: RigConfig = toml::from_str("[hpu]\nmin_supply_pressure_pa = 0\n").unwrap();
+        assert!(c
+            .validate()
+            .unwrap_err()
+            .0
+            .starts_with("hpu.min_supply_pressure_pa = 0"));
         let c: RigConfig = toml::from_str("[safety.left]\nstroke_m = 0.5\n").unwrap();
         assert!(
             c.validate().unwrap_err().0.contains("safety.left.stroke_m"),

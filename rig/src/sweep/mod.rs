@@ -12,6 +12,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use hisrig_drivers::device::{CanDevice, Device};
+use hisrig_drivers::hpu::HpuPoller;
 use hisrig_drivers::simdev::runner::RunningDevice;
 use hisrig_drivers::simdev::SimDevice;
 use hisrig_drivers::transport::memory;
@@ -102,8 +103,29 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
         .unwrap_or_else(|| run_dir::default_path("sweep"));
     run_dir::check_usable(&out).map_err(|e| CliError::Usage(e.to_string()))?;
     let rate_hz = cfg.rig.rate_hz;
-    let supervisor =
+    let mut supervisor =
         Supervisor::new(cfg.safety, 1.0 / rate_hz).map_err(|e| CliError::Usage(e.to_string()))?;
+    // The HPU poll runs on its own thread, started before the loop so a status is
+    // there by the time the loop tries to arm; it stops when dropped after the loop.
+    let hpu_poller = if cfg.hpu.enabled {
+        supervisor = supervisor
+            .with_hpu(cfg.hpu.limits())
+            .map_err(|e| CliError::Usage(e.to_string()))?;
+        tracing::info!(
+            "HPU on {} (unit {}, {} baud), polled at {} Hz, link timeout {} s",
+            cfg.hpu.port,
+            cfg.hpu.unit,
+            cfg.hpu.baud,
+            cfg.hpu.poll_hz,
+            cfg.hpu.link_timeout_s
+        );
+        Some(
+            HpuPoller::spawn(cfg.hpu.port(), cfg.hpu.poll_hz)
+                .map_err(|e| CliError::Failed(e.into()))?,
+        )
+    } else {
+        None
+    };
 
     // The device: in-process simulation on the memory bus, or a CAN interface.
     let mut sim_thread = None;
@@ -164,6 +186,9 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
         shared.clone(),
         rate_hz,
     );
+    if let Some(p) = &hpu_poller {
+        task = task.with_hpu(p.shared());
+    }
     let cpu = loop_cpu(cfg.rig.cpu);
     let priority = cfg.rig.priority;
     let latency_hold = sched::hold_cpu_wakeup_latency();
@@ -209,6 +234,7 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
         .join()
         .map_err(|_| CliError::Failed(anyhow::anyhow!("the loop thread panicked")))?;
     drop(sim_thread);
+    drop(hpu_poller);
     drop(latency_hold);
     let producer = task.into_recorder();
     let dropped = producer.dropped();
@@ -256,7 +282,7 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
         Outcome::EStop => Err(CliError::Exit(EXIT_ESTOP, "emergency stop".into())),
         Outcome::NotArmed | Outcome::Running => Err(CliError::Exit(
             EXIT_NOT_ARMED,
-            "the pre-run checks never passed (device present, enabled, sensors in range, loads near zero): nothing moved".into(),
+            "the pre-run checks never passed (device present, enabled, sensors in range, loads near zero, HPU at pressure when configured): nothing moved".into(),
         )),
     }
 }

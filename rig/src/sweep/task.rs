@@ -1,6 +1,7 @@
 //! One tick of the sweep, as the real-time loop runs it: poll the device, let the
 //! supervisor observe, ask the program, filter through the safety layer, send,
-//! record. Nothing here allocates, locks or logs.
+//! record. Nothing here allocates, locks or logs. The HPU, when configured, is
+//! read from its poller's seqlock (no lock, no I/O on this thread).
 
 use std::fmt::Write as _;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicU8, Ordering};
@@ -8,8 +9,12 @@ use std::sync::Arc;
 
 use hisrig_drivers::device::ActuatorSetpoint;
 use hisrig_drivers::device::Device;
+use hisrig_drivers::hpu::registers::PumpState;
+use hisrig_drivers::hpu::{HpuShared, HpuSnapshot};
 use hisrig_model::signals::Motion;
-use hisrig_safety::{Decision, Event as SafetyEvent, Request, RunState, Supervisor};
+use hisrig_safety::{
+    Decision, Event as SafetyEvent, HpuObservation, Refusal, Request, RunState, Supervisor,
+};
 
 use super::link;
 use super::program::Program;
@@ -108,6 +113,10 @@ pub struct SweepTask {
     /// The program's present motion code, segment, frequency and time into the
     /// segment (for the sample).
     current: (u8, u32, f64, f64),
+    /// The HPU poller's hand-over and the latest snapshot read from it.
+    hpu: Option<(Arc<HpuShared>, Option<HpuSnapshot>)>,
+    /// Why arming or starting was last refused (reported when it never passes).
+    last_refusal: Option<Refusal>,
 }
 
 impl SweepTask {
@@ -132,7 +141,40 @@ impl SweepTask {
             last_setpoints: [ActuatorSetpoint::default(); 2],
             halt_cycles,
             current: (0, 0, 0.0, f64::NAN),
+            hpu: None,
+            last_refusal: None,
         }
+    }
+
+    /// The same task reading the HPU from its poller (the supervisor must have been
+    /// built `with_hpu`).
+    pub fn with_hpu(mut self, shared: Arc<HpuShared>) -> Self {
+        self.hpu = Some((shared, None));
+        self
+    }
+
+    /// Hands the latest HPU snapshot to the supervisor, its receive time moved
+    /// onto the loop's clock (`now`: loop time of this cycle).
+    fn observe_hpu(&mut self, now: f64) {
+        let Some((shared, last)) = &mut self.hpu else {
+            return;
+        };
+        if let Some(s) = shared.read() {
+            *last = Some(s);
+        }
+        // The loop's clock is the monotonic clock shifted to the loop's start.
+        let offset = hisrig_drivers::clock::now_s() - now;
+        let obs = match last {
+            Some(s) => HpuObservation {
+                received_s: Some(s.received_mono_s - offset),
+                supply_pressure_pa: s.status.supply_pressure_pa,
+                alarm_bits: s.status.alarms,
+                interlock_closed: s.status.interlock_closed(),
+                pump_running: s.status.pump == PumpState::Running,
+            },
+            None => HpuObservation::default(),
+        };
+        self.supervisor.observe_hpu(&obs);
     }
 
     /// The recorder's producer (to read its drop count at the end).
@@ -201,13 +243,16 @@ impl SweepTask {
                     Phase::Stopping {
                         outcome: Outcome::Interrupted,
                     }
-                } else if self.supervisor.request(Request::Arm).is_ok() {
-                    Phase::Starting { since_s: now }
-                } else if now - since_s > ARM_TIMEOUT_S {
-                    self.finish(t, Outcome::NotArmed);
-                    Phase::Done
+                } else if self.refused(Request::Arm) {
+                    if now - since_s > ARM_TIMEOUT_S {
+                        self.report_refusal(t);
+                        self.finish(t, Outcome::NotArmed);
+                        Phase::Done
+                    } else {
+                        self.phase
+                    }
                 } else {
-                    self.phase
+                    Phase::Starting { since_s: now }
                 }
             }
             Phase::Starting { since_s } => {
@@ -216,9 +261,10 @@ impl SweepTask {
                     Phase::Stopping {
                         outcome: Outcome::Interrupted,
                     }
-                } else if self.supervisor.request(Request::Start).is_ok() {
+                } else if !self.refused(Request::Start) {
                     Phase::Running { tick: 0 }
                 } else if now - since_s > ARM_TIMEOUT_S {
+                    self.report_refusal(t);
                     let _ = self.supervisor.request(Request::Stop);
                     Phase::Stopping {
                         outcome: Outcome::NotArmed,
@@ -285,6 +331,26 @@ impl SweepTask {
         requested
     }
 
+    /// Makes `request`; true (and the reason kept) when refused.
+    fn refused(&mut self, request: Request) -> bool {
+        match self.supervisor.request(request) {
+            Ok(()) => false,
+            Err(e) => {
+                self.last_refusal = Some(e);
+                true
+            }
+        }
+    }
+
+    /// Records why arming or starting never passed.
+    fn report_refusal(&mut self, t: &CycleTiming) {
+        if let Some(e) = self.last_refusal {
+            let mut text = FixedText::default();
+            let _ = write!(text, "{e}");
+            self.event(t, EventKind::Warning, &text);
+        }
+    }
+
     fn finish(&mut self, t: &CycleTiming, outcome: Outcome) {
         self.shared.outcome.store(outcome as u8, Ordering::Relaxed);
         let mut text = FixedText::default();
@@ -305,6 +371,7 @@ impl Task for SweepTask {
         let now = t.t_s;
         let m = *self.device.poll(now);
         let obs = link::observation(&m);
+        self.observe_hpu(now);
         let state = self.supervisor.observe(now, &obs);
         let requested = self.advance_phase(t, state);
         let d = self.supervisor.filter(requested);
