@@ -335,3 +335,82 @@ fn a_sweep_arms_only_with_hpu_pressure_and_stops_safely_on_an_hpu_alarm() {
         assert!(events.contains(step), "no '{step}' event:\n{events}");
     }
 }
+
+#[test]
+fn a_link_cut_during_a_sweep_is_a_fault_within_the_timeout() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = pty(dir.path());
+    let mut server = pymodbus_server(&p.b);
+    status_until(&p, "pump: off");
+    let (code, text) = hpu(&p, &["start"]);
+    assert_eq!(code, Some(0), "{text}");
+    status_until(&p, "at pressure");
+    let cfg = dir.path().join("rig.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "{TOLERANT}[hpu]\nenabled = true\nport = \"{}\"\nlink_timeout_s = 0.5\n",
+            p.a.display()
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("run");
+    let sweep = Command::new(env!("CARGO_BIN_EXE_hisrig"))
+        .args(["sweep", "--config", cfg.to_str().unwrap()])
+        .args(["--motion", "roll", "--freqs", "1", "--cycles", "3"])
+        .args(["--out", out.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Start-up and arming take well under a second; the program runs 5 s.
+    std::thread::sleep(Duration::from_millis(2500));
+    let _ = server.0.kill();
+    let o = sweep.wait_with_output().unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(o.status.code(), Some(4), "{text}");
+    let events = events_csv(&out);
+    assert!(events.contains("armed -> running"), "{events}");
+    // The fault names the link and the status's age when it was seen: the first
+    // loop cycle past the timeout (plus a stall of the machine, at most).
+    let age_ms: f64 = events
+        .split("HPU link lost: status ")
+        .nth(1)
+        .and_then(|r| r.split(" ms old").next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no HPU link fault in the events:\n{events}"));
+    eprintln!("sweep: HPU link loss raised at a status age of {age_ms} ms (limit 500 ms)");
+    assert!((500.0..600.0).contains(&age_ms), "{age_ms} ms");
+    assert!(text.contains("a fault stopped the run"), "{text}");
+}
+
+#[test]
+fn simulated_link_silence_is_seen_as_a_lost_link() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = pty(dir.path());
+    let _sim = simhpu(&p.b, &[]);
+    status_until(&p, "pump: off");
+    let (code, text) = hpu(&p, &["inject", "--silence-ms", "1500"]);
+    assert_eq!(code, Some(0), "{text}");
+    let (code, text) = hpu(&p, &["status"]);
+    assert_eq!(code, Some(1), "{text}");
+    assert!(text.contains("no reply from unit 1 within 0.1 s"), "{text}");
+    let cfg = dir.path().join("rig.toml");
+    std::fs::write(&cfg, "[hpu]\nlink_timeout_s = 0.5\n").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_hisrig"))
+        .args(["hpu", "watch", "--duration-s", "3", "--config"])
+        .arg(&cfg)
+        .args(["--port", p.a.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{text}");
+    assert!(text.contains("HPU link lost"), "{text}");
+    // After the silence the HPU answers again.
+    std::thread::sleep(Duration::from_millis(1600));
+    status_until(&p, "pump: off");
+}

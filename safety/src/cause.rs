@@ -326,7 +326,7 @@ impl std::fmt::Display for Cause {
                 if age_s.is_finite() {
                     write!(
                         f,
-                        "HPU link lost: status {:.0} ms old (limit {:.0} ms)",
+                        "HPU link lost: status {:.1} ms old (limit {:.1} ms)",
                         age_s * 1e3,
                         limit_s * 1e3
                     )
