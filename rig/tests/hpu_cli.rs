@@ -325,6 +325,10 @@ fn a_sweep_arms_only_with_hpu_pressure_and_stops_safely_on_an_hpu_alarm() {
     let (code, text, out) = sweep("alarm");
     assert_eq!(code, Some(4), "{text}");
     assert!(text.contains("HPU alarm (bits 0x0001)"), "{text}");
+    assert!(
+        text.contains("polls answered, 0 failed; last: pump running"),
+        "{text}"
+    );
     let events = events_csv(&out);
     for step in [
         "idle -> armed",

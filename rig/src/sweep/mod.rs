@@ -223,8 +223,15 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
         let motion = record::topics::motion_name(shared.motion.load(Ordering::Relaxed));
         let freq = f64::from_bits(shared.freq_bits.load(Ordering::Relaxed));
         let state = shared.state.load(Ordering::Relaxed);
+        // The display thread reads the same hand-over as the loop (it never blocks it).
+        let hpu = hpu_poller
+            .as_ref()
+            .and_then(|p| p.shared().read())
+            .map_or(String::new(), |h| {
+                format!(", HPU {:.1} MPa", h.status.supply_pressure_pa / 1e6)
+            });
         bar.set_message(format!(
-            "{motion} {freq} Hz ({})",
+            "{motion} {freq} Hz ({}{hpu})",
             record::topics::run_state_name(state)
         ));
         bar.set_position(shared.program_us.load(Ordering::Relaxed) / 1000);
@@ -234,6 +241,20 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
         .join()
         .map_err(|_| CliError::Failed(anyhow::anyhow!("the loop thread panicked")))?;
     drop(sim_thread);
+    if let Some(p) = &hpu_poller {
+        match p.shared().read() {
+            Some(h) => println!(
+                "HPU: {} polls answered, {} failed; last: pump {}, supply {:.2} MPa, alarms 0x{:04X}, interlock {}",
+                h.polls_ok,
+                h.polls_failed,
+                h.status.pump.name(),
+                h.status.supply_pressure_pa / 1e6,
+                h.status.alarms,
+                if h.status.interlock_closed() { "closed" } else { "open" }
+            ),
+            None => println!("HPU: no status received from {}", cfg.hpu.port),
+        }
+    }
     drop(hpu_poller);
     drop(latency_hold);
     let producer = task.into_recorder();
