@@ -6,6 +6,7 @@ use std::time::Duration;
 
 use tokio_modbus::client::{Context, Reader, Writer};
 use tokio_modbus::Slave;
+use tokio_serial::SerialPort as _;
 
 use super::registers::{
     HpuStatus, PressureMode, RegisterError, PRESSURE_COMMAND, PUMP_COMMAND, SIM_FAULT, SIM_SILENCE,
@@ -87,6 +88,9 @@ impl HpuClient {
             path: port.path.clone(),
             source: e.into(),
         })?;
+        // A reply that arrived after its timeout may still wait in the input
+        // buffer: it must not be taken for the answer to the next request.
+        let _ = serial.clear(tokio_serial::ClearBuffer::All);
         let ctx = tokio_modbus::client::rtu::attach_slave(serial, Slave(port.unit));
         Ok(HpuClient {
             ctx,
