@@ -12,6 +12,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use hisrig_drivers::device::{CanDevice, Device};
+use hisrig_drivers::hpu::HpuPoller;
 use hisrig_drivers::simdev::runner::RunningDevice;
 use hisrig_drivers::simdev::SimDevice;
 use hisrig_drivers::transport::memory;
@@ -102,8 +103,29 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
         .unwrap_or_else(|| run_dir::default_path("sweep"));
     run_dir::check_usable(&out).map_err(|e| CliError::Usage(e.to_string()))?;
     let rate_hz = cfg.rig.rate_hz;
-    let supervisor =
+    let mut supervisor =
         Supervisor::new(cfg.safety, 1.0 / rate_hz).map_err(|e| CliError::Usage(e.to_string()))?;
+    // The HPU poll runs on its own thread, started before the loop so a status is
+    // there by the time the loop tries to arm; it stops when dropped after the loop.
+    let hpu_poller = if cfg.hpu.enabled {
+        supervisor = supervisor
+            .with_hpu(cfg.hpu.limits())
+            .map_err(|e| CliError::Usage(e.to_string()))?;
+        tracing::info!(
+            "HPU on {} (unit {}, {} baud), polled at {} Hz, link timeout {} s",
+            cfg.hpu.port,
+            cfg.hpu.unit,
+            cfg.hpu.baud,
+            cfg.hpu.poll_hz,
+            cfg.hpu.link_timeout_s
+        );
+        Some(
+            HpuPoller::spawn(cfg.hpu.port(), cfg.hpu.poll_hz)
+                .map_err(|e| CliError::Failed(e.into()))?,
+        )
+    } else {
+        None
+    };
 
     // The device: in-process simulation on the memory bus, or a CAN interface.
     let mut sim_thread = None;
@@ -164,6 +186,9 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
         shared.clone(),
         rate_hz,
     );
+    if let Some(p) = &hpu_poller {
+        task = task.with_hpu(p.shared());
+    }
     let cpu = loop_cpu(cfg.rig.cpu);
     let priority = cfg.rig.priority;
     let latency_hold = sched::hold_cpu_wakeup_latency();
@@ -198,8 +223,15 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
         let motion = record::topics::motion_name(shared.motion.load(Ordering::Relaxed));
         let freq = f64::from_bits(shared.freq_bits.load(Ordering::Relaxed));
         let state = shared.state.load(Ordering::Relaxed);
+        // The display thread reads the same hand-over as the loop (it never blocks it).
+        let hpu = hpu_poller
+            .as_ref()
+            .and_then(|p| p.shared().read())
+            .map_or(String::new(), |h| {
+                format!(", HPU {:.1} MPa", h.status.supply_pressure_pa / 1e6)
+            });
         bar.set_message(format!(
-            "{motion} {freq} Hz ({})",
+            "{motion} {freq} Hz ({}{hpu})",
             record::topics::run_state_name(state)
         ));
         bar.set_position(shared.program_us.load(Ordering::Relaxed) / 1000);
@@ -209,6 +241,21 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
         .join()
         .map_err(|_| CliError::Failed(anyhow::anyhow!("the loop thread panicked")))?;
     drop(sim_thread);
+    if let Some(p) = &hpu_poller {
+        match p.shared().read() {
+            Some(h) => println!(
+                "HPU: {} polls answered, {} failed; last: pump {}, supply {:.2} MPa, alarms 0x{:04X}, interlock {}",
+                h.polls_ok,
+                h.polls_failed,
+                h.status.pump.name(),
+                h.status.supply_pressure_pa / 1e6,
+                h.status.alarms,
+                if h.status.interlock_closed() { "closed" } else { "open" }
+            ),
+            None => println!("HPU: no status received from {}", cfg.hpu.port),
+        }
+    }
+    drop(hpu_poller);
     drop(latency_hold);
     let producer = task.into_recorder();
     let dropped = producer.dropped();
@@ -256,7 +303,7 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
         Outcome::EStop => Err(CliError::Exit(EXIT_ESTOP, "emergency stop".into())),
         Outcome::NotArmed | Outcome::Running => Err(CliError::Exit(
             EXIT_NOT_ARMED,
-            "the pre-run checks never passed (device present, enabled, sensors in range, loads near zero): nothing moved".into(),
+            "the pre-run checks never passed (device present, enabled, sensors in range, loads near zero, HPU at pressure when configured): nothing moved".into(),
         )),
     }
 }
