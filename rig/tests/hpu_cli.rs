@@ -341,6 +341,29 @@ fn a_sweep_arms_only_with_hpu_pressure_and_stops_safely_on_an_hpu_alarm() {
     ] {
         assert!(events.contains(step), "no '{step}' event:\n{events}");
     }
+    // The HPU's state is in the recording, cycle by cycle, read by Python's mcap:
+    // it armed at pressure, and the alarm bit is there at the end.
+    let py = Command::new("python3")
+        .args([
+            "-c",
+            "import sys, json\nfrom mcap.reader import make_reader\n\
+             r = make_reader(open(sys.argv[1], 'rb'))\n\
+             m = [json.loads(x.data) for _, _, x in r.iter_messages(topics=['/hpu/status'])]\n\
+             print(json.dumps({'n': len(m), 'p_max': max(x['supply_pressure_pa'] for x in m), 'alarms': m[-1]['alarms'], 'age': max(x['status_age_s'] for x in m)}))",
+        ])
+        .arg(out.join("run.mcap"))
+        .output()
+        .unwrap();
+    assert!(
+        py.status.success(),
+        "{}",
+        String::from_utf8_lossy(&py.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&py.stdout).unwrap();
+    assert!(v["n"].as_u64().unwrap() > 1000, "{v}");
+    assert!(v["p_max"].as_f64().unwrap() > 12e6, "{v}");
+    assert_eq!(v["alarms"].as_u64(), Some(1), "{v}");
+    assert!(v["age"].as_f64().unwrap() < 0.5, "{v}");
 }
 
 #[test]

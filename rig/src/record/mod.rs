@@ -94,6 +94,8 @@ pub struct RecorderConfig {
     /// Wall time of loop time 0, ns since the Unix epoch; `None` takes the time of
     /// [`start`].
     pub run_start_unix_ns: Option<u64>,
+    /// Record `/hpu/status` too (the run watches a hydraulic power unit).
+    pub hpu: bool,
 }
 
 impl RecorderConfig {
@@ -113,7 +115,14 @@ impl RecorderConfig {
             chunk_interval_s: Self::DEFAULT_CHUNK_INTERVAL_S,
             metadata: Vec::new(),
             run_start_unix_ns: None,
+            hpu: false,
         }
+    }
+
+    /// Records `/hpu/status` as well.
+    pub fn with_hpu(mut self) -> Self {
+        self.hpu = true;
+        self
     }
 
     /// Adds a metadata record.
@@ -314,7 +323,10 @@ pub fn start(cfg: RecorderConfig) -> Result<(RecorderProducer, RecorderThread), 
     start_meta.insert("run_start_unix_ns".into(), run_start_unix_ns.to_string());
     start_meta.insert("chunk_interval_s".into(), cfg.chunk_interval_s.to_string());
     start_meta.insert("queue_capacity".into(), cfg.queue_capacity.to_string());
-    let topic_list: Vec<&str> = topics::TOPICS.iter().map(|t| t.topic).collect();
+    let mut topic_list: Vec<&str> = topics::TOPICS.iter().map(|t| t.topic).collect();
+    if cfg.hpu {
+        topic_list.push(topics::HPU.topic);
+    }
     start_meta.insert("topics".into(), topic_list.join(","));
     let sink = McapSink::create(
         &cfg.path,
@@ -322,6 +334,7 @@ pub fn start(cfg: RecorderConfig) -> Result<(RecorderProducer, RecorderThread), 
         cfg.chunk_interval_s,
         &cfg.metadata,
         start_meta,
+        cfg.hpu,
     )?;
 
     let (mut samples_tx, mut samples_rx) = rtrb::RingBuffer::<Sample>::new(cfg.queue_capacity);

@@ -55,6 +55,22 @@ pub struct Sample {
     pub rx_lost: u64,
     /// Sends refused because the transmit queue was full, so far.
     pub tx_queue_full: u64,
+    /// HPU supply pressure, pascals (`NaN` without an HPU or before its first status).
+    pub hpu_supply_pressure_pa: f64,
+    /// HPU return pressure, pascals (`NaN` as above).
+    pub hpu_return_pressure_pa: f64,
+    /// HPU oil temperature, degrees Celsius (`NaN` as above).
+    pub hpu_oil_temperature_c: f64,
+    /// Age of the HPU status used this cycle, seconds (`NaN` as above).
+    pub hpu_status_age_s: f64,
+    /// HPU alarm bits (`hisrig_drivers::hpu::registers`).
+    pub hpu_alarms: u16,
+    /// HPU interlock bits.
+    pub hpu_interlock: u16,
+    /// HPU pump state code.
+    pub hpu_pump: u8,
+    /// HPU polls that failed so far.
+    pub hpu_polls_failed: u32,
     /// Samples the recorder queue refused so far (the loop's copy of
     /// [`RecorderProducer::dropped`](super::RecorderProducer::dropped)).
     pub queue_full_drops: u64,
@@ -73,6 +89,10 @@ impl Sample {
             feedback_age_s: [f64::NAN; 2],
             pressures_pa: [f64::NAN; 6],
             segment_t_s: f64::NAN,
+            hpu_supply_pressure_pa: f64::NAN,
+            hpu_return_pressure_pa: f64::NAN,
+            hpu_oil_temperature_c: f64::NAN,
+            hpu_status_age_s: f64::NAN,
             ..Sample::default()
         }
     }

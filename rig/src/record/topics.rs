@@ -140,6 +140,27 @@ pub const STATE: Topic = Topic {
     ],
 };
 
+/// `/hpu/status`: recorded only when the run watches an HPU
+/// ([`RecorderConfig::with_hpu`](super::RecorderConfig::with_hpu)).
+#[rustfmt::skip]
+pub const HPU: Topic = Topic {
+    topic: "/hpu/status",
+    schema_name: "hisrig.HpuStatus",
+    description: "Hydraulic power unit: pressures, oil temperature, alarms, interlocks, pump (left out until its first status)",
+    fields: &[
+        CYCLE,
+        T_S,
+        f("supply_pressure_pa", N, "HPU supply pressure, Pa"),
+        f("return_pressure_pa", N, "HPU return pressure, Pa"),
+        f("oil_temperature_c", N, "HPU oil temperature, degrees Celsius"),
+        f("status_age_s", N, "age of the HPU status used this cycle, s"),
+        f("alarms", I, "HPU alarm bits (drivers/hpu-registers.md)"),
+        f("interlock", I, "HPU interlock bits (drivers/hpu-registers.md)"),
+        f("pump", I, "HPU pump state code (drivers/hpu-registers.md)"),
+        f("polls_failed", I, "HPU polls that failed so far"),
+    ],
+};
+
 /// `/loop/timing`.
 #[rustfmt::skip]
 pub const TIMING: Topic = Topic {
@@ -414,6 +435,46 @@ struct StateMsg {
 }
 
 #[derive(Serialize)]
+struct HpuMsg {
+    cycle: u64,
+    #[serde(skip_serializing_if = "not_finite")]
+    t_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    supply_pressure_pa: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    return_pressure_pa: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    oil_temperature_c: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    status_age_s: f64,
+    alarms: u16,
+    interlock: u16,
+    pump: u8,
+    polls_failed: u32,
+}
+
+/// Writes the `/hpu/status` message of `s` into `out` (cleared first).
+pub fn hpu_json(s: &Sample, out: &mut Vec<u8>) {
+    out.clear();
+    // Plain numbers always serialise.
+    let _ = serde_json::to_writer(
+        &mut *out,
+        &HpuMsg {
+            cycle: s.cycle,
+            t_s: s.t_s,
+            supply_pressure_pa: s.hpu_supply_pressure_pa,
+            return_pressure_pa: s.hpu_return_pressure_pa,
+            oil_temperature_c: s.hpu_oil_temperature_c,
+            status_age_s: s.hpu_status_age_s,
+            alarms: s.hpu_alarms,
+            interlock: s.hpu_interlock,
+            pump: s.hpu_pump,
+            polls_failed: s.hpu_polls_failed,
+        },
+    );
+}
+
+#[derive(Serialize)]
 struct TimingMsg {
     cycle: u64,
     #[serde(skip_serializing_if = "not_finite")]
@@ -606,6 +667,9 @@ mod tests {
             assert_eq!(keys(&buf), field_names(topic), "{}", topic.topic);
             check_types(topic, &buf);
         }
+        hpu_json(&full_sample(), &mut buf);
+        assert_eq!(keys(&buf), field_names(&HPU));
+        check_types(&HPU, &buf);
         let e = Event::new(1.5, 1500, EventKind::Fault, "watchdog");
         event_json(&e, &mut buf);
         assert_eq!(keys(&buf), field_names(&EVENTS));
@@ -616,7 +680,7 @@ mod tests {
     /// properties of one type each (no type lists, no `null`), array items of one type.
     #[test]
     fn schemas_are_what_foxglove_parses() {
-        for topic in TOPICS {
+        for topic in TOPICS.iter().chain([&HPU]) {
             let schema = topic.json_schema();
             let order: Vec<&String> = schema["properties"].as_object().unwrap().keys().collect();
             let text = String::from_utf8(topic.json_schema_bytes()).unwrap();

@@ -23,6 +23,8 @@ pub(crate) struct McapSink {
     path: PathBuf,
     writer: Writer<BufWriter<File>>,
     sample_channels: [u16; SAMPLE_TOPICS.len()],
+    /// `/hpu/status`, when the run watches an HPU.
+    hpu_channel: Option<u16>,
     event_channel: u16,
     buf: Vec<u8>,
     run_start_unix_ns: u64,
@@ -54,6 +56,7 @@ impl McapSink {
         chunk_interval_s: f64,
         metadata: &[(String, BTreeMap<String, String>)],
         start_metadata: BTreeMap<String, String>,
+        hpu: bool,
     ) -> Result<Self, RecordError> {
         let file = File::create(path).map_err(|source| RecordError::Create {
             path: path.to_path_buf(),
@@ -111,11 +114,17 @@ impl McapSink {
             *id = channel(topic)?;
         }
         let event_channel = channel(&EVENTS)?;
+        let hpu_channel = if hpu {
+            Some(channel(&topics::HPU)?)
+        } else {
+            None
+        };
         writer.flush().map_err(mcap_err)?;
         Ok(McapSink {
             path: path.to_path_buf(),
             writer,
             sample_channels,
+            hpu_channel,
             event_channel,
             buf: Vec::with_capacity(1024),
             run_start_unix_ns,
@@ -158,6 +167,19 @@ impl McapSink {
             let header = MessageHeader {
                 channel_id,
                 // MCAP sequences are 32 bits: wraps after 49 days at 1 kHz.
+                sequence: s.cycle as u32,
+                log_time,
+                publish_time: log_time,
+            };
+            if let Err(e) = self.writer.write_to_known_channel(&header, &self.buf) {
+                return Err(self.mcap_err(e));
+            }
+        }
+        // The HPU's status from its first reading on.
+        if let (Some(channel_id), true) = (self.hpu_channel, s.hpu_status_age_s.is_finite()) {
+            topics::hpu_json(s, &mut self.buf);
+            let header = MessageHeader {
+                channel_id,
                 sequence: s.cycle as u32,
                 log_time,
                 publish_time: log_time,

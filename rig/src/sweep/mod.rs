@@ -170,6 +170,11 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
         )
         .with_metadata("config", [("toml", config_toml.clone())])
         .with_metadata("his", [("toml", cfg.his.to_toml_string())]);
+    let rec_cfg = if cfg.hpu.enabled {
+        rec_cfg.with_hpu()
+    } else {
+        rec_cfg
+    };
     let (producer, recorder) = record::start(rec_cfg).map_err(|e| CliError::Failed(e.into()))?;
 
     let shared = Arc::new(Shared::default());

@@ -432,6 +432,18 @@ impl Task for SweepTask {
         s.rx_lost = m.rx.lost;
         s.tx_queue_full = m.tx_queue_full;
         s.queue_full_drops = self.recorder.dropped();
+        if let Some((_, Some(h))) = &self.hpu {
+            let st = &h.status;
+            s.hpu_supply_pressure_pa = st.supply_pressure_pa;
+            s.hpu_return_pressure_pa = st.return_pressure_pa;
+            s.hpu_oil_temperature_c = st.oil_temperature_c;
+            // Both on the monotonic clock: the age does not depend on the loop's origin.
+            s.hpu_status_age_s = hisrig_drivers::clock::now_s() - h.received_mono_s;
+            s.hpu_alarms = st.alarms;
+            s.hpu_interlock = st.interlock;
+            s.hpu_pump = st.pump as u8;
+            s.hpu_polls_failed = h.polls_failed;
+        }
         self.recorder.push(&s);
 
         if self.phase == Phase::Done {

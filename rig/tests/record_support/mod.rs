@@ -77,6 +77,15 @@ pub fn synth(cycle: u64) -> Sample {
         rx_lost: cycle / 3000,
         tx_queue_full: 0,
         queue_full_drops: 0,
+        // No HPU in these recordings (the HPU tests cover /hpu/status).
+        hpu_supply_pressure_pa: f64::NAN,
+        hpu_return_pressure_pa: f64::NAN,
+        hpu_oil_temperature_c: f64::NAN,
+        hpu_status_age_s: f64::NAN,
+        hpu_alarms: 0,
+        hpu_interlock: 0,
+        hpu_pump: 0,
+        hpu_polls_failed: 0,
     }
 }
 
