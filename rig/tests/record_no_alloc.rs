@@ -7,42 +7,9 @@ use std::fmt::Write as _;
 use hisrig::record::{self, Event, EventKind, RecorderConfig, Sample};
 
 mod allocation {
-    //! A counting global allocator (per thread: the recorder thread's own allocations and
-    //! the test harness's do not count).
-
-    use std::alloc::{GlobalAlloc, Layout, System};
-    use std::cell::Cell;
-
-    struct Counting;
-
-    thread_local! {
-        static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-    }
-
-    // SAFETY: forwards to the system allocator unchanged; it only counts.
-    unsafe impl GlobalAlloc for Counting {
-        unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-            ALLOCATIONS.with(|c| c.set(c.get() + 1));
-            // SAFETY: same contract as the caller's.
-            unsafe { System.alloc(layout) }
-        }
-        unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-            // SAFETY: same contract as the caller's.
-            unsafe { System.dealloc(ptr, layout) }
-        }
-        unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-            ALLOCATIONS.with(|c| c.set(c.get() + 1));
-            // SAFETY: same contract as the caller's.
-            unsafe { System.realloc(ptr, layout, new_size) }
-        }
-    }
-
-    #[global_allocator]
-    static GLOBAL: Counting = Counting;
-
-    pub fn count() -> u64 {
-        ALLOCATIONS.with(|c| c.get())
-    }
+    //! The counting global allocator (per thread), shared by the no-allocation tests.
+    hisrig_alloc_count::install!();
+    pub use hisrig_alloc_count::count;
 }
 
 #[test]
