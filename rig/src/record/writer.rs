@@ -149,6 +149,24 @@ impl McapSink {
         }
     }
 
+    /// Writes the message in `buf` to `channel_id`.
+    fn write_buf(
+        &mut self,
+        channel_id: u16,
+        sequence: u32,
+        log_time: u64,
+    ) -> Result<(), RecordError> {
+        let header = MessageHeader {
+            channel_id,
+            sequence,
+            log_time,
+            publish_time: log_time,
+        };
+        self.writer
+            .write_to_known_channel(&header, &self.buf)
+            .map_err(|e| self.mcap_err(e))
+    }
+
     /// Log time of loop time `t_s`: ns since the Unix epoch (the run start plus `t_s`).
     fn log_time_ns(&self, t_s: f64) -> u64 {
         let offset_ns = if t_s.is_finite() && t_s > 0.0 {
@@ -162,31 +180,16 @@ impl McapSink {
     /// Writes the five sample messages of `s`; `backlog` is what still waits in the queue.
     pub(crate) fn write_sample(&mut self, s: &Sample, backlog: u64) -> Result<(), RecordError> {
         let log_time = self.log_time_ns(s.t_s);
-        for (i, &channel_id) in self.sample_channels.iter().enumerate() {
+        // MCAP sequences are 32 bits: wraps after 49 days at 1 kHz.
+        let sequence = s.cycle as u32;
+        for i in 0..self.sample_channels.len() {
             topics::sample_json(i, s, backlog, &mut self.buf);
-            let header = MessageHeader {
-                channel_id,
-                // MCAP sequences are 32 bits: wraps after 49 days at 1 kHz.
-                sequence: s.cycle as u32,
-                log_time,
-                publish_time: log_time,
-            };
-            if let Err(e) = self.writer.write_to_known_channel(&header, &self.buf) {
-                return Err(self.mcap_err(e));
-            }
+            self.write_buf(self.sample_channels[i], sequence, log_time)?;
         }
         // The HPU's status from its first reading on.
         if let (Some(channel_id), true) = (self.hpu_channel, s.hpu_status_age_s.is_finite()) {
             topics::hpu_json(s, &mut self.buf);
-            let header = MessageHeader {
-                channel_id,
-                sequence: s.cycle as u32,
-                log_time,
-                publish_time: log_time,
-            };
-            if let Err(e) = self.writer.write_to_known_channel(&header, &self.buf) {
-                return Err(self.mcap_err(e));
-            }
+            self.write_buf(channel_id, sequence, log_time)?;
         }
         self.dirty = true;
         self.samples_written += 1;
@@ -211,15 +214,7 @@ impl McapSink {
     pub(crate) fn write_event(&mut self, e: &Event) -> Result<(), RecordError> {
         let log_time = self.log_time_ns(e.t_s);
         topics::event_json(e, &mut self.buf);
-        let header = MessageHeader {
-            channel_id: self.event_channel,
-            sequence: self.events_written as u32,
-            log_time,
-            publish_time: log_time,
-        };
-        if let Err(e) = self.writer.write_to_known_channel(&header, &self.buf) {
-            return Err(self.mcap_err(e));
-        }
+        self.write_buf(self.event_channel, self.events_written as u32, log_time)?;
         self.dirty = true;
         self.events_written += 1;
         Ok(())

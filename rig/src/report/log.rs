@@ -152,6 +152,12 @@ enum Kind {
     Other,
 }
 
+/// The row of `cycle`, created with every value unknown on its first message.
+fn row(rows: &mut HashMap<u64, Sample>, cycle: u64) -> &mut Sample {
+    rows.entry(cycle)
+        .or_insert_with(|| Sample::unknown(cycle, f64::NAN))
+}
+
 impl RunLog {
     /// Reads `path`. A file cut short (a killed run) is read up to the damage, which
     /// is reported in [`RunLog::damaged`]; only a file that is not a recording at all
@@ -231,9 +237,7 @@ impl RunLog {
         match kind {
             Some(Kind::Setpoint) => {
                 let m: SetpointMsg = serde_json::from_slice(data)?;
-                let r = rows
-                    .entry(m.cycle)
-                    .or_insert_with(|| Sample::unknown(m.cycle, f64::NAN));
+                let r = row(rows, m.cycle);
                 r.t_s = m.t_s;
                 r.requested_m = [m.requested_left_m, m.requested_right_m];
                 r.setpoint_m = [m.setpoint_left_m, m.setpoint_right_m];
@@ -242,18 +246,14 @@ impl RunLog {
             }
             Some(Kind::Measured) => {
                 let m: MeasuredMsg = serde_json::from_slice(data)?;
-                let r = rows
-                    .entry(m.cycle)
-                    .or_insert_with(|| Sample::unknown(m.cycle, f64::NAN));
+                let r = row(rows, m.cycle);
                 r.measured_position_m = [m.position_left_m, m.position_right_m];
                 r.measured_force_n = [m.force_left_n, m.force_right_n];
                 r.feedback_age_s = [m.feedback_age_left_s, m.feedback_age_right_s];
             }
             Some(Kind::State) => {
                 let m: StateMsg = serde_json::from_slice(data)?;
-                let r = rows
-                    .entry(m.cycle)
-                    .or_insert_with(|| Sample::unknown(m.cycle, f64::NAN));
+                let r = row(rows, m.cycle);
                 r.run_state = m.run_state;
                 r.motion = m.motion;
                 r.segment = m.segment;
@@ -262,9 +262,7 @@ impl RunLog {
             }
             Some(Kind::Timing) => {
                 let m: TimingMsg = serde_json::from_slice(data)?;
-                let r = rows
-                    .entry(m.cycle)
-                    .or_insert_with(|| Sample::unknown(m.cycle, f64::NAN));
+                let r = row(rows, m.cycle);
                 r.wake_latency_s = m.wake_latency_s;
                 r.compute_s = m.compute_s;
                 r.overruns = m.overruns;

@@ -198,19 +198,10 @@ pub fn command(mcap: &Path, out: Option<&Path>) -> Result<(), CliError> {
             .filter(|p| !p.as_os_str().is_empty())
             .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
     });
-    let report = match analyse(mcap) {
-        Ok(r) => r,
-        Err(e) => {
-            return match e.downcast_ref::<log::LogError>() {
-                Some(log::LogError::NotARecording { .. }) => Err(CliError::Usage(e.to_string())),
-                _ => Err(CliError::Failed(e)),
-            }
-        }
-    };
-    std::fs::create_dir_all(&out)
-        .map_err(|e| CliError::Failed(anyhow::anyhow!("cannot create {}: {e}", out.display())))?;
-    files::write_all(&out, &report).map_err(CliError::Failed)?;
-    figures::write_all(&out, &report.log, &report.characterisation).map_err(CliError::Failed)?;
+    let report = write(mcap, &out).map_err(|e| match e.downcast_ref::<log::LogError>() {
+        Some(log::LogError::NotARecording { .. }) => CliError::Usage(e.to_string()),
+        _ => CliError::Failed(e),
+    })?;
     print_summary(&report);
     println!("report: {}", out.join("report.md").display());
     Ok(())

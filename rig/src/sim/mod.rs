@@ -104,6 +104,36 @@ impl ScenarioFile {
     }
 }
 
+impl ScenarioFile {
+    /// Sets `scenario`'s simulated time, checked like the file's own value, before
+    /// anything runs.
+    pub fn set_duration(
+        &mut self,
+        scenario: Scenario,
+        duration_s: f64,
+    ) -> Result<(), hisrig_model::scenario::ScenarioError> {
+        match scenario {
+            Scenario::Ride => {
+                let ride = RideSettings {
+                    duration_s,
+                    ..self.ride
+                };
+                ride.validate()?;
+                self.ride = ride;
+            }
+            Scenario::Crosswind => {
+                let crosswind = CrosswindSettings {
+                    duration_s,
+                    ..self.crosswind
+                };
+                crosswind.validate()?;
+                self.crosswind = crosswind;
+            }
+        }
+        Ok(())
+    }
+}
+
 /// A train configuration of the study: Types 1-9 or the HIS layout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TrainChoice(pub TrainType);

@@ -41,37 +41,29 @@ pub enum RunOutcome {
     Crosswind(Box<CrosswindResult>),
 }
 
-/// Runs `scenario` for `train` with the file's settings (`duration_s` overrides
-/// the scenario's); `progress` gets the fraction done.
+/// Runs `scenario` for `train` with the file's settings; `progress` gets the
+/// fraction done.
 pub fn run_one(
     file: &ScenarioFile,
     scenario: Scenario,
     train: TrainChoice,
-    duration_s: Option<f64>,
     progress: &mut dyn FnMut(f64),
 ) -> anyhow::Result<RunOutcome> {
     let config = train.config(&file.his);
     Ok(match scenario {
-        Scenario::Ride => {
-            let mut s = file.ride;
-            if let Some(d) = duration_s {
-                s.duration_s = d;
-            }
-            RunOutcome::Ride(Box::new(run_ride(&file.vehicle, &config, &s, progress)?))
-        }
-        Scenario::Crosswind => {
-            let mut s = file.crosswind;
-            if let Some(d) = duration_s {
-                s.duration_s = d;
-            }
-            RunOutcome::Crosswind(Box::new(run_crosswind(
-                &file.vehicle,
-                &config,
-                &file.wind,
-                &s,
-                progress,
-            )?))
-        }
+        Scenario::Ride => RunOutcome::Ride(Box::new(run_ride(
+            &file.vehicle,
+            &config,
+            &file.ride,
+            progress,
+        )?)),
+        Scenario::Crosswind => RunOutcome::Crosswind(Box::new(run_crosswind(
+            &file.vehicle,
+            &config,
+            &file.wind,
+            &file.crosswind,
+            progress,
+        )?)),
     })
 }
 
@@ -218,22 +210,10 @@ pub fn command(
     out: Option<&Path>,
 ) -> Result<(), CliError> {
     let train = TrainChoice::parse(train)?;
-    let file = ScenarioFile::load(config)?;
+    let mut file = ScenarioFile::load(config)?;
     if let Some(d) = duration_s {
-        // Checked like the file's value, before anything runs.
-        let check = match scenario {
-            Scenario::Ride => hisrig_model::scenario::RideSettings {
-                duration_s: d,
-                ..file.ride
-            }
-            .validate(),
-            Scenario::Crosswind => hisrig_model::scenario::CrosswindSettings {
-                duration_s: d,
-                ..file.crosswind
-            }
-            .validate(),
-        };
-        check.map_err(|e| CliError::Usage(format!("--duration-s: {e}")))?;
+        file.set_duration(scenario, d)
+            .map_err(|e| CliError::Usage(format!("--duration-s: {e}")))?;
     }
     let out: PathBuf = out.map(Path::to_path_buf).unwrap_or_else(|| {
         run_dir::default_path(&format!("sim-{}-{}", scenario.name(), train.name()))
@@ -241,7 +221,7 @@ pub fn command(
     run_dir::check_usable(&out).map_err(|e| CliError::Usage(e.to_string()))?;
     let bar = fraction_bar(format!("{} {}", scenario.name(), train.name()));
     let start = Instant::now();
-    let outcome = run_one(&file, scenario, train, duration_s, &mut |f| {
+    let outcome = run_one(&file, scenario, train, &mut |f| {
         bar.set_position((f * 1000.0) as u64)
     })
     .map_err(CliError::Failed)?;

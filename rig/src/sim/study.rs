@@ -46,9 +46,7 @@ pub fn command(
 ) -> Result<(), CliError> {
     let mut file = ScenarioFile::load(config)?;
     if let Some(d) = ride_duration_s {
-        file.ride.duration_s = d;
-        file.ride
-            .validate()
+        file.set_duration(Scenario::Ride, d)
             .map_err(|e| CliError::Usage(format!("--ride-duration-s: {e}")))?;
     }
     let cpus = crate::rt::sched::cpu_count();
@@ -101,7 +99,7 @@ pub fn command(
                     }
                     let ms = weight(scenario) * 1000.0;
                     let t0 = Instant::now();
-                    let r = run_one(&file, scenario, train, None, &mut |f| {
+                    let r = run_one(&file, scenario, train, &mut |f| {
                         done_ms[i].store((f * ms) as u64, Ordering::Relaxed)
                     });
                     match r {

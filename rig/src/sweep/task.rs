@@ -154,19 +154,21 @@ impl SweepTask {
     }
 
     /// Hands the latest HPU snapshot to the supervisor, its receive time moved
-    /// onto the loop's clock (`now`: loop time of this cycle).
-    fn observe_hpu(&mut self, now: f64) {
+    /// onto the loop's clock (`now`: loop time of this cycle); returns that receive
+    /// time (`None` without an HPU or before its first status).
+    fn observe_hpu(&mut self, now: f64) -> Option<f64> {
         let Some((shared, last)) = &mut self.hpu else {
-            return;
+            return None;
         };
         if let Some(s) = shared.read() {
             *last = Some(s);
         }
         // The loop's clock is the monotonic clock shifted to the loop's start.
         let offset = hisrig_drivers::clock::now_s() - now;
+        let received_s = last.map(|s| s.received_mono_s - offset);
         let obs = match last {
             Some(s) => HpuObservation {
-                received_s: Some(s.received_mono_s - offset),
+                received_s,
                 supply_pressure_pa: s.status.supply_pressure_pa,
                 alarm_bits: s.status.alarms,
                 interlock_closed: s.status.interlock_closed(),
@@ -175,6 +177,7 @@ impl SweepTask {
             None => HpuObservation::default(),
         };
         self.supervisor.observe_hpu(&obs);
+        received_s
     }
 
     /// The recorder's producer (to read its drop count at the end).
@@ -371,7 +374,7 @@ impl Task for SweepTask {
         let now = t.t_s;
         let m = *self.device.poll(now);
         let obs = link::observation(&m);
-        self.observe_hpu(now);
+        let hpu_received_s = self.observe_hpu(now);
         let state = self.supervisor.observe(now, &obs);
         let requested = self.advance_phase(t, state);
         let d = self.supervisor.filter(requested);
@@ -432,13 +435,13 @@ impl Task for SweepTask {
         s.rx_lost = m.rx.lost;
         s.tx_queue_full = m.tx_queue_full;
         s.queue_full_drops = self.recorder.dropped();
-        if let Some((_, Some(h))) = &self.hpu {
+        if let (Some((_, Some(h))), Some(received_s)) = (&self.hpu, hpu_received_s) {
             let st = &h.status;
             s.hpu_supply_pressure_pa = st.supply_pressure_pa;
             s.hpu_return_pressure_pa = st.return_pressure_pa;
             s.hpu_oil_temperature_c = st.oil_temperature_c;
-            // Both on the monotonic clock: the age does not depend on the loop's origin.
-            s.hpu_status_age_s = hisrig_drivers::clock::now_s() - h.received_mono_s;
+            // The age the supervisor judged this cycle.
+            s.hpu_status_age_s = now - received_s;
             s.hpu_alarms = st.alarms;
             s.hpu_interlock = st.interlock;
             s.hpu_pump = st.pump as u8;
