@@ -171,6 +171,51 @@ pub enum Cause {
         /// The minimum (Pa).
         min_pa: f64,
     },
+    /// The program's request would have left the envelope (a supervisor built
+    /// with [`strict_envelope`](crate::Supervisor::strict_envelope) refuses to
+    /// shape it): the run stops instead of clipping silently.
+    EnvelopeLeft {
+        /// Which actuator.
+        side: Side,
+        /// Which limits the request broke.
+        flags: crate::envelope::LimitFlags,
+        /// The request (m).
+        requested_m: f64,
+    },
+    /// The test program stopped the run for its own reason (see [`AbortReason`]).
+    ProgramAbort {
+        /// Why.
+        reason: AbortReason,
+        /// The value that passed its limit.
+        value: f64,
+        /// The limit.
+        limit: f64,
+    },
+}
+
+/// Why a test program aborted a run ([`Cause::ProgramAbort`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum AbortReason {
+    /// The hardware-in-the-loop energy indicator: the loop added more energy to the
+    /// model than allowed (value and limit as fractions of the energy the
+    /// specimen dissipated).
+    EnergyAdded,
+    /// The tracking error between desired and measured displacement passed its
+    /// limit (value and limit as fractions of the desired RMS).
+    TrackingError,
+    /// The numerical model refused its input or went non-finite (value: the
+    /// simulated time, s; limit: NaN).
+    ModelFailed,
+}
+
+impl std::fmt::Display for AbortReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            AbortReason::EnergyAdded => "the loop added energy",
+            AbortReason::TrackingError => "tracking error",
+            AbortReason::ModelFailed => "the model failed",
+        })
+    }
 }
 
 impl Cause {
@@ -221,6 +266,8 @@ impl Cause {
             | (HpuAlarm { .. }, HpuAlarm { .. })
             | (HpuPressureLow { .. }, HpuPressureLow { .. })
             | (DeviceEStop, DeviceEStop) => true,
+            (EnvelopeLeft { side: a, .. }, EnvelopeLeft { side: b, .. }) => a == b,
+            (ProgramAbort { reason: a, .. }, ProgramAbort { reason: b, .. }) => a == b,
             _ => false,
         }
     }
@@ -345,6 +392,25 @@ impl std::fmt::Display for Cause {
                 pressure_pa / 1e6,
                 min_pa / 1e6
             ),
+            Cause::EnvelopeLeft {
+                side,
+                flags,
+                requested_m,
+            } => write!(
+                f,
+                "the program left the {side} envelope ({flags}) asking for {:.2} mm",
+                requested_m * 1e3
+            ),
+            Cause::ProgramAbort {
+                reason: AbortReason::ModelFailed,
+                value,
+                ..
+            } => write!(f, "{} at t = {value:.3} s", AbortReason::ModelFailed),
+            Cause::ProgramAbort {
+                reason,
+                value,
+                limit,
+            } => write!(f, "{reason}: {value:.3} past the limit {limit:.3}"),
         }
     }
 }
@@ -494,6 +560,16 @@ mod tests {
             Cause::HpuPressureLow {
                 pressure_pa: 0.0,
                 min_pa: 1e7,
+            },
+            Cause::EnvelopeLeft {
+                side: Side::Left,
+                flags: crate::envelope::LimitFlags::STROKE,
+                requested_m: 0.031,
+            },
+            Cause::ProgramAbort {
+                reason: AbortReason::EnergyAdded,
+                value: 0.6,
+                limit: 0.5,
             },
         ];
         for c in all {

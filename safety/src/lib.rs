@@ -32,7 +32,7 @@ pub mod state;
 pub mod supervisor;
 pub mod watchdog;
 
-pub use cause::{Cause, Causes, Sensor};
+pub use cause::{AbortReason, Cause, Causes, Sensor};
 pub use envelope::{AxisEnvelope, Envelope, LimitFlags, Limited, Setpoint};
 pub use hpu::{HpuLimits, HpuObservation};
 pub use limits::{ActuatorLimits, Limits, LimitsError};

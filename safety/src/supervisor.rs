@@ -44,7 +44,7 @@
 //! (-> Idle). Without that within `reset_timeout_s` the reset is abandoned
 //! (event), and the operator may try again.
 
-use crate::cause::{Cause, Causes, Sensor};
+use crate::cause::{AbortReason, Cause, Causes, Sensor};
 use crate::envelope::{check_measurements, Envelope, LimitFlags, Setpoint};
 use crate::hpu::{check_hpu, HpuLimits, HpuObservation};
 use crate::limits::{Limits, LimitsError};
@@ -147,6 +147,8 @@ pub struct Supervisor {
     events: Events,
     /// The HPU, when one is configured: its limits and latest observation.
     hpu: Option<(HpuLimits, HpuObservation)>,
+    /// A request the envelope would shape is a fault, not a shaped setpoint.
+    strict: bool,
 }
 
 impl Supervisor {
@@ -174,6 +176,7 @@ impl Supervisor {
             sent: Sent::default(),
             events: Events::new(),
             hpu: None,
+            strict: false,
         })
     }
 
@@ -184,6 +187,33 @@ impl Supervisor {
         limits.validate()?;
         self.hpu = Some((limits, HpuObservation::default()));
         Ok(self)
+    }
+
+    /// The same supervisor refusing to shape the program's requests: a request
+    /// the envelope would limit (stroke, velocity, acceleration) raises
+    /// [`Cause::EnvelopeLeft`] and the safe stop runs from the last setpoints
+    /// sent. For programs whose motion is the experiment (hardware in the loop),
+    /// where a clipped setpoint would silently falsify the result.
+    pub fn strict_envelope(mut self) -> Supervisor {
+        self.strict = true;
+        self
+    }
+
+    /// Stops the run for the program's own reason: while Armed or Running the
+    /// cause is latched as a fault and the safe stop runs (as for any fault);
+    /// otherwise nothing happens. Returns true when it raised the fault.
+    pub fn abort(&mut self, reason: AbortReason, value: f64, limit: f64) -> bool {
+        if !matches!(self.machine.state(), RunState::Armed | RunState::Running) {
+            return false;
+        }
+        let mut causes = Causes::new();
+        causes.push(Cause::ProgramAbort {
+            reason,
+            value,
+            limit,
+        });
+        self.raise(&causes);
+        true
     }
 
     /// True when an HPU is configured.
@@ -539,6 +569,18 @@ impl Supervisor {
             flags[i] = l.flags;
             self.previous_request_m[i] = Some(r);
         }
+        if self.strict {
+            for side in Side::BOTH {
+                let f = flags[side.index()];
+                if !f.is_empty() {
+                    bad.push(Cause::EnvelopeLeft {
+                        side,
+                        flags: f,
+                        requested_m: requested_m[side.index()],
+                    });
+                }
+            }
+        }
         if !bad.is_empty() {
             self.raise(&bad);
             return;
@@ -692,6 +734,101 @@ mod tests {
         assert_eq!(d.device_command, Some(DeviceCommand::Disable));
         assert!(!d.send);
         assert_eq!(d.setpoints, [Setpoint::ZERO; 2]);
+    }
+
+    /// A supervisor Running on an enabled device, and its clock.
+    fn running(s: Supervisor) -> (Supervisor, f64) {
+        let mut s = s;
+        let mut t = 0.0;
+        for _ in 0..300 {
+            t += DT;
+            s.observe(t, &obs(t, DeviceState::Disabled, [0.0; 2]));
+            s.filter([0.0; 2]);
+        }
+        s.request(Request::Arm).unwrap();
+        cycle(&mut s, &mut t, DeviceState::Disabled, [0.0; 2]);
+        cycle(&mut s, &mut t, DeviceState::Enabled, [0.0; 2]);
+        s.request(Request::Start).unwrap();
+        (s, t)
+    }
+
+    #[test]
+    fn a_strict_envelope_stops_instead_of_shaping() {
+        for (name, request) in [
+            ("stroke", 0.016),
+            ("velocity", 0.0006),
+            ("acceleration", 0.00004),
+        ] {
+            // The lenient supervisor shapes the jump and goes on.
+            let (mut lenient, mut t) = running(Supervisor::new(Limits::default(), DT).unwrap());
+            let d = cycle(&mut lenient, &mut t, DeviceState::Enabled, [request, 0.0]);
+            assert_eq!(d.state, RunState::Running, "{name}");
+            assert!(d.events.iter().any(|e| matches!(
+                e,
+                Event::Limited {
+                    side: Side::Left,
+                    ..
+                }
+            )));
+            // The strict one latches a fault naming the side and the limit, and
+            // the safe stop starts from the last setpoint sent (zero).
+            let strict = Supervisor::new(Limits::default(), DT)
+                .unwrap()
+                .strict_envelope();
+            let (mut s, mut t) = running(strict);
+            let feasible = cycle(&mut s, &mut t, DeviceState::Enabled, [0.0; 2]);
+            assert_eq!(feasible.state, RunState::Running);
+            let d = cycle(&mut s, &mut t, DeviceState::Enabled, [request, 0.0]);
+            assert_eq!(d.state, RunState::Fault, "{name}");
+            let raised: Vec<_> = d
+                .events
+                .iter()
+                .filter_map(|e| match e {
+                    Event::Raised(c) => Some(c),
+                    _ => None,
+                })
+                .collect();
+            assert!(
+                matches!(raised[..], [Cause::EnvelopeLeft { side: Side::Left, requested_m, .. }] if requested_m == request),
+                "{name}: {raised:?}"
+            );
+            assert!(
+                raised[0].to_string().contains("left envelope"),
+                "{}",
+                raised[0]
+            );
+            assert_eq!(d.setpoints[0].position_m, 0.0);
+            assert!(s
+                .latched()
+                .iter()
+                .any(|c| matches!(c, Cause::EnvelopeLeft { .. })));
+        }
+    }
+
+    #[test]
+    fn a_program_abort_is_a_fault_with_its_reason_only_when_in_use() {
+        let mut idle = Supervisor::new(Limits::default(), DT).unwrap();
+        assert!(!idle.abort(AbortReason::EnergyAdded, 0.6, 0.5));
+        assert_eq!(idle.state(), RunState::Idle);
+        let (mut s, mut t) = running(Supervisor::new(Limits::default(), DT).unwrap());
+        for k in 1..=50 {
+            cycle(&mut s, &mut t, DeviceState::Enabled, [k as f64 * 1e-5; 2]);
+        }
+        assert!(s.abort(AbortReason::EnergyAdded, 0.6, 0.5));
+        let d = cycle(&mut s, &mut t, DeviceState::Enabled, [0.0; 2]);
+        assert_eq!(d.state, RunState::Fault);
+        assert!(d.events.iter().any(|e| matches!(
+            e,
+            Event::Raised(Cause::ProgramAbort {
+                reason: AbortReason::EnergyAdded,
+                ..
+            })
+        )));
+        // The safe stop continues from the last setpoint without a jump.
+        let p = d.setpoints[0].position_m;
+        assert!((p - 50.0 * 1e-5).abs() < 5e-5, "{p}");
+        // A second abort while in Fault changes nothing.
+        assert!(!s.abort(AbortReason::TrackingError, 1.0, 0.5));
     }
 
     #[test]

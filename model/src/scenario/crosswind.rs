@@ -4,6 +4,7 @@
 use crate::vehicle::{CarBodyLoads, Vehicle, VehicleConfig, VehicleInput, VehicleParams};
 use crate::wind::{CrosswindConfig, Gust, UnloadingIndex};
 
+use super::step::{rejected, Signals, Step};
 use super::{CrosswindSettings, ScenarioError};
 
 /// Time histories at the history interval.
@@ -48,6 +49,126 @@ pub fn car_body_loads(l: &crate::wind::AeroLoads) -> CarBodyLoads {
     }
 }
 
+/// A crosswind run taken one model step at a time (see [`super::RideRun`]);
+/// [`CrosswindRun::step`] does not allocate.
+#[derive(Debug, Clone)]
+pub struct CrosswindRun {
+    gust: Gust,
+    wind: CrosswindConfig,
+    ui_sides: [UnloadingIndex; 2],
+    roll_max_rad: f64,
+    every: usize,
+    history: CrosswindHistory,
+    input: VehicleInput,
+    speed_m_s: f64,
+    k: usize,
+    steps: usize,
+    dt_s: f64,
+}
+
+impl CrosswindRun {
+    /// A run of `settings` through the gust of `wind` for a vehicle of `params`.
+    pub fn new(
+        params: &VehicleParams,
+        wind: &CrosswindConfig,
+        settings: &CrosswindSettings,
+    ) -> Result<CrosswindRun, ScenarioError> {
+        settings.validate()?;
+        let model = |e: &dyn std::fmt::Display| ScenarioError::Model(e.to_string());
+        let gust = Gust::new(wind.gust).map_err(|e| model(&e))?;
+        let dt_s = settings.step_s;
+        let q0 = params.static_wheel_load_n();
+        // Both sides are watched; the windward one is the one that unloads.
+        let ui_sides = [
+            UnloadingIndex::new(q0, 1.0 / dt_s).map_err(|e| model(&e))?,
+            UnloadingIndex::new(q0, 1.0 / dt_s).map_err(|e| model(&e))?,
+        ];
+        let steps = (settings.duration_s / dt_s).round() as usize;
+        let every = (settings.history_interval_s / dt_s).round().max(1.0) as usize;
+        let n = steps / every + 1;
+        let history = CrosswindHistory {
+            t_s: Vec::with_capacity(n),
+            wind_mps: Vec::with_capacity(n),
+            side_force_n: Vec::with_capacity(n),
+            roll_rad: Vec::with_capacity(n),
+            ui: Vec::with_capacity(n),
+        };
+        Ok(CrosswindRun {
+            gust,
+            wind: *wind,
+            ui_sides,
+            roll_max_rad: 0.0,
+            every,
+            history,
+            input: VehicleInput::default(),
+            speed_m_s: params.speed_m_s(),
+            k: 0,
+            steps,
+            dt_s,
+        })
+    }
+
+    /// Steps in the whole run.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// Steps taken so far.
+    pub fn steps_taken(&self) -> usize {
+        self.k
+    }
+
+    /// Takes the next step of `vehicle`; [`Step::Done`] once every step is taken.
+    pub fn step(&mut self, vehicle: &mut Vehicle) -> Step {
+        if self.k >= self.steps {
+            return Step::Done;
+        }
+        self.k += 1;
+        let k = self.k;
+        let t = k as f64 * self.dt_s;
+        let w = self.gust.wind_mps(t);
+        let loads = self.wind.aero.loads(w, self.speed_m_s);
+        self.input.car_body_loads = car_body_loads(&loads);
+        let out = vehicle.step(&self.input, self.dt_s);
+        if out.input_rejected {
+            return Step::Rejected { t_s: t };
+        }
+        let q = out.wheel_forces_n;
+        let ui = [
+            self.ui_sides[0].step([q[0][0], q[1][0]]),
+            self.ui_sides[1].step([q[0][1], q[1][1]]),
+        ];
+        let roll = out.car_body_roll_rad;
+        self.roll_max_rad = self.roll_max_rad.max(roll.abs());
+        let ui = ui[0].max(ui[1]);
+        if k % self.every == 0 {
+            let h = &mut self.history;
+            h.t_s.push(t);
+            h.wind_mps.push(w);
+            h.side_force_n.push(loads.side_force_n);
+            h.roll_rad.push(roll);
+            h.ui.push(ui);
+        }
+        Step::Stepped(Signals {
+            t_s: t,
+            roll_rad: roll,
+            wind_mps: w,
+            ui,
+            ..Signals::NAN
+        })
+    }
+
+    /// The indices of the steps taken (the whole run once done).
+    pub fn finish(self) -> CrosswindResult {
+        CrosswindResult {
+            ui_max: self.ui_sides[0].max().max(self.ui_sides[1].max()),
+            roll_max_deg: self.roll_max_rad.to_degrees(),
+            history: self.history,
+            steps: self.k,
+        }
+    }
+}
+
 /// Runs the crosswind scenario; `progress` is called now and then with the
 /// fraction done.
 pub fn run_crosswind(
@@ -58,55 +179,22 @@ pub fn run_crosswind(
     progress: &mut dyn FnMut(f64),
 ) -> Result<CrosswindResult, ScenarioError> {
     settings.validate()?;
-    let model = |e: &dyn std::fmt::Display| ScenarioError::Model(e.to_string());
-    let gust = Gust::new(wind.gust).map_err(|e| model(&e))?;
-    let mut vehicle = Vehicle::new(params, config).map_err(|e| model(&e))?;
-    let dt = settings.step_s;
-    let q0 = params.static_wheel_load_n();
-    // Both sides are watched; the windward one is the one that unloads.
-    let mut ui_sides = [
-        UnloadingIndex::new(q0, 1.0 / dt).map_err(|e| model(&e))?,
-        UnloadingIndex::new(q0, 1.0 / dt).map_err(|e| model(&e))?,
-    ];
-    let steps = (settings.duration_s / dt).round() as usize;
-    let every = (settings.history_interval_s / dt).round().max(1.0) as usize;
-    let mut history = CrosswindHistory::default();
-    let mut roll_max = 0.0f64;
-    let mut input = VehicleInput::default();
-    let v = params.speed_m_s();
-    for k in 1..=steps {
-        let t = k as f64 * dt;
-        let w = gust.wind_mps(t);
-        let loads = wind.aero.loads(w, v);
-        input.car_body_loads = car_body_loads(&loads);
-        let out = *vehicle.step(&input, dt);
-        if out.input_rejected {
-            return Err(ScenarioError::Model(format!(
-                "the vehicle model refused its input at t = {t} s (not finite)"
-            )));
-        }
-        let q = out.wheel_forces_n;
-        let ui = [
-            ui_sides[0].step([q[0][0], q[1][0]]),
-            ui_sides[1].step([q[0][1], q[1][1]]),
-        ];
-        roll_max = roll_max.max(out.car_body_roll_rad.abs());
-        if k % every == 0 {
-            history.t_s.push(t);
-            history.wind_mps.push(w);
-            history.side_force_n.push(loads.side_force_n);
-            history.roll_rad.push(out.car_body_roll_rad);
-            history.ui.push(ui[0].max(ui[1]));
-        }
-        if k % 5_000 == 0 {
-            progress(k as f64 / steps as f64);
+    let mut vehicle =
+        Vehicle::new(params, config).map_err(|e| ScenarioError::Model(e.to_string()))?;
+    let mut run = CrosswindRun::new(params, wind, settings)?;
+    let steps = run.steps();
+    loop {
+        match run.step(&mut vehicle) {
+            Step::Stepped(_) => {
+                let k = run.steps_taken();
+                if k % 5_000 == 0 {
+                    progress(k as f64 / steps as f64);
+                }
+            }
+            Step::Done => break,
+            Step::Rejected { t_s } => return Err(rejected(t_s)),
         }
     }
     progress(1.0);
-    Ok(CrosswindResult {
-        ui_max: ui_sides[0].max().max(ui_sides[1].max()),
-        roll_max_deg: roll_max.to_degrees(),
-        history,
-        steps,
-    })
+    Ok(run.finish())
 }

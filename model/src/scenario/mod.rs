@@ -1,14 +1,18 @@
 //! The offline scenarios of the study, run on the vehicle model as fast as the
 //! machine allows: ride comfort on an irregular track (N_MV over the car body
-//! floor) and a crosswind gust (wheel unloading and car body roll).
+//! floor) and a crosswind gust (wheel unloading and car body roll). Each is a run
+//! object stepped one model step at a time ([`RideRun`], [`CrosswindRun`]), so the
+//! hardware-in-the-loop program steps exactly the same code between measurements.
 
 mod crosswind;
 mod ride;
 mod settings;
+mod step;
 
-pub use crosswind::{run_crosswind, CrosswindHistory, CrosswindResult};
-pub use ride::{run_ride, RideHistory, RideResult};
+pub use crosswind::{run_crosswind, CrosswindHistory, CrosswindResult, CrosswindRun};
+pub use ride::{run_ride, RideHistory, RideResult, RideRun};
 pub use settings::{CrosswindSettings, RideSettings, ScenarioError};
+pub use step::{Signals, Step};
 
 use crate::vehicle::VehicleParams;
 

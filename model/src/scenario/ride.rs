@@ -3,8 +3,11 @@
 
 use crate::comfort::{mean_comfort, FloorLayout, MeanComfort, NmvOptions, NmvResult, NmvStream};
 use crate::track::{Track, TrackSpec};
-use crate::vehicle::{Vehicle, VehicleConfig, VehicleInput, VehicleParams, WheelsetTrack};
+use crate::vehicle::{
+    FloorPoint, Vehicle, VehicleConfig, VehicleInput, VehicleParams, WheelsetTrack,
+};
 
+use super::step::{rejected, Signals, Step};
 use super::{lateral_specific_force_mps2, wheelset_positions_m, RideSettings, ScenarioError};
 
 /// A few car-body signals at the history interval, for plots and files.
@@ -81,6 +84,156 @@ pub fn track_under_wheelsets(
     })
 }
 
+/// A ride run taken one model step at a time, so the same code runs offline
+/// ([`run_ride`]) and in the real-time loop with the measured HIS forces of one
+/// wheelset fed in between steps. Everything it needs is allocated in
+/// [`RideRun::new`]; [`RideRun::step`] does not allocate.
+#[derive(Debug, Clone)]
+pub struct RideRun {
+    track: Track,
+    positions: [f64; 4],
+    speed_m_s: f64,
+    s0_m: f64,
+    layout: FloorLayout,
+    points: Vec<FloorPoint>,
+    centre: FloorPoint,
+    front: FloorPoint,
+    streams: Vec<NmvStream>,
+    every: usize,
+    history: RideHistory,
+    input: VehicleInput,
+    k: usize,
+    steps: usize,
+    dt_s: f64,
+}
+
+impl RideRun {
+    /// A run of `settings` for `vehicle` (built from `params`), at its start.
+    pub fn new(
+        params: &VehicleParams,
+        vehicle: &Vehicle,
+        settings: &RideSettings,
+    ) -> Result<RideRun, ScenarioError> {
+        settings.validate()?;
+        let track = ride_track(params, settings)?;
+        let layout = FloorLayout::standard();
+        let points: Vec<_> = layout
+            .points()
+            .iter()
+            .map(|p| vehicle.floor_point(p.x_m, p.y_m))
+            .collect();
+        let positions = wheelset_positions_m(params);
+        let dt_s = settings.step_s;
+        let steps = (settings.duration_s / dt_s).round() as usize;
+        let options = NmvOptions {
+            wb: settings.wb,
+            discard_s: settings.discard_s,
+        };
+        let streams = points
+            .iter()
+            .map(|_| NmvStream::new(1.0 / dt_s, &options, steps))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| ScenarioError::Model(e.to_string()))?;
+        let every = (settings.history_interval_s / dt_s).round().max(1.0) as usize;
+        let n = steps / every + 1;
+        let history = RideHistory {
+            t_s: Vec::with_capacity(n),
+            roll_rad: Vec::with_capacity(n),
+            ay_centre_mps2: Vec::with_capacity(n),
+            az_centre_mps2: Vec::with_capacity(n),
+            az_front_mps2: Vec::with_capacity(n),
+        };
+        Ok(RideRun {
+            track,
+            positions,
+            speed_m_s: params.speed_m_s(),
+            s0_m: positions[0] - positions[3],
+            layout,
+            points,
+            centre: vehicle.floor_point(0.0, 0.0),
+            front: vehicle.floor_point(params.bogie_semi_spacing_m, 0.0),
+            streams,
+            every,
+            history,
+            input: VehicleInput::default(),
+            k: 0,
+            steps,
+            dt_s,
+        })
+    }
+
+    /// Steps in the whole run.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// Steps taken so far.
+    pub fn steps_taken(&self) -> usize {
+        self.k
+    }
+
+    /// Takes the next step of `vehicle` (the one given to [`RideRun::new`]) and the
+    /// comfort streams; [`Step::Done`] once every step is taken.
+    pub fn step(&mut self, vehicle: &mut Vehicle) -> Step {
+        if self.k >= self.steps {
+            return Step::Done;
+        }
+        self.k += 1;
+        let k = self.k;
+        let t = k as f64 * self.dt_s;
+        let v = self.speed_m_s;
+        self.input.track =
+            track_under_wheelsets(&self.track, &self.positions, self.s0_m + v * t, v);
+        let out = vehicle.step(&self.input, self.dt_s);
+        if out.input_rejected {
+            return Step::Rejected { t_s: t };
+        }
+        let roll = out.car_body_roll_rad;
+        for (point, stream) in self.points.iter().zip(&mut self.streams) {
+            let [ax, ay, az] = vehicle.floor_acceleration(point);
+            stream.push([ax, lateral_specific_force_mps2(ay, roll), az]);
+        }
+        let [_, ay, az] = vehicle.floor_acceleration(&self.centre);
+        let ay_centre = lateral_specific_force_mps2(ay, roll);
+        if k % self.every == 0 {
+            let h = &mut self.history;
+            h.t_s.push(t);
+            h.roll_rad.push(roll);
+            h.ay_centre_mps2.push(ay_centre);
+            h.az_centre_mps2.push(az);
+            h.az_front_mps2
+                .push(vehicle.floor_acceleration(&self.front)[2]);
+        }
+        Step::Stepped(Signals {
+            t_s: t,
+            roll_rad: roll,
+            ay_centre_mps2: ay_centre,
+            az_centre_mps2: az,
+            ..Signals::NAN
+        })
+    }
+
+    /// The comfort indices of the steps taken (the whole run once done).
+    pub fn finish(self) -> Result<RideResult, ScenarioError> {
+        let nmv_per_point = self
+            .streams
+            .iter()
+            .map(NmvStream::result)
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| ScenarioError::Model(format!("comfort: {e}")))?;
+        let comfort = mean_comfort(&self.layout, &nmv_per_point)
+            .map_err(|e| ScenarioError::Model(e.to_string()))?;
+        Ok(RideResult {
+            layout: self.layout,
+            nmv_per_point,
+            comfort,
+            history: self.history,
+            steps: self.k,
+            track: *self.track.spec(),
+        })
+    }
+}
+
 /// Runs the ride scenario; `progress` is called now and then with the fraction done.
 pub fn run_ride(
     params: &VehicleParams,
@@ -89,79 +242,22 @@ pub fn run_ride(
     progress: &mut dyn FnMut(f64),
 ) -> Result<RideResult, ScenarioError> {
     settings.validate()?;
-    let track = ride_track(params, settings)?;
     let mut vehicle =
         Vehicle::new(params, config).map_err(|e| ScenarioError::Model(e.to_string()))?;
-    let layout = FloorLayout::standard();
-    let points: Vec<_> = layout
-        .points()
-        .iter()
-        .map(|p| vehicle.floor_point(p.x_m, p.y_m))
-        .collect();
-    let centre = vehicle.floor_point(0.0, 0.0);
-    let positions = wheelset_positions_m(params);
-    let front = vehicle.floor_point(params.bogie_semi_spacing_m, 0.0);
-    let dt = settings.step_s;
-    let fs = 1.0 / dt;
-    let steps = (settings.duration_s / dt).round() as usize;
-    let options = NmvOptions {
-        wb: settings.wb,
-        discard_s: settings.discard_s,
-    };
-    let mut streams = points
-        .iter()
-        .map(|_| NmvStream::new(fs, &options, steps))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| ScenarioError::Model(e.to_string()))?;
-    let every = (settings.history_interval_s / dt).round().max(1.0) as usize;
-    let mut history = RideHistory::default();
-    let v = params.speed_m_s();
-    let s0 = positions[0] - positions[3];
-    let mut input = VehicleInput::default();
-    for k in 1..=steps {
-        let t = k as f64 * dt;
-        input.track = track_under_wheelsets(&track, &positions, s0 + v * t, v);
-        let out = vehicle.step(&input, dt);
-        if out.input_rejected {
-            return Err(ScenarioError::Model(format!(
-                "the vehicle model refused its input at t = {t} s (not finite)"
-            )));
-        }
-        let roll = out.car_body_roll_rad;
-        for (point, stream) in points.iter().zip(&mut streams) {
-            let [ax, ay, az] = vehicle.floor_acceleration(point);
-            stream.push([ax, lateral_specific_force_mps2(ay, roll), az]);
-        }
-        if k % every == 0 {
-            let [_, ay, az] = vehicle.floor_acceleration(&centre);
-            history.t_s.push(t);
-            history.roll_rad.push(roll);
-            history
-                .ay_centre_mps2
-                .push(lateral_specific_force_mps2(ay, roll));
-            history.az_centre_mps2.push(az);
-            history
-                .az_front_mps2
-                .push(vehicle.floor_acceleration(&front)[2]);
-        }
-        if k % 10_000 == 0 {
-            progress(k as f64 / steps as f64);
+    let mut run = RideRun::new(params, &vehicle, settings)?;
+    let steps = run.steps();
+    loop {
+        match run.step(&mut vehicle) {
+            Step::Stepped(_) => {
+                let k = run.steps_taken();
+                if k % 10_000 == 0 {
+                    progress(k as f64 / steps as f64);
+                }
+            }
+            Step::Done => break,
+            Step::Rejected { t_s } => return Err(rejected(t_s)),
         }
     }
-    let nmv_per_point = streams
-        .iter()
-        .map(NmvStream::result)
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| ScenarioError::Model(format!("comfort: {e}")))?;
-    let comfort =
-        mean_comfort(&layout, &nmv_per_point).map_err(|e| ScenarioError::Model(e.to_string()))?;
     progress(1.0);
-    Ok(RideResult {
-        layout,
-        nmv_per_point,
-        comfort,
-        history,
-        steps,
-        track: *track.spec(),
-    })
+    run.finish()
 }
