@@ -22,7 +22,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 pub use config::{ConfigError, RigConfig};
 use program::Program;
-use task::{Outcome, Shared, SweepTask};
+use task::{Outcome, RigTask, Shared, SweepProgram};
 
 use crate::cli::{CliError, SweepCliArgs};
 use crate::record::{self, RecorderConfig};
@@ -183,10 +183,10 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
             .map_err(|e| CliError::Failed(e.into()))?;
     }
     let duration_s = program.duration_s();
-    let mut task = SweepTask::new(
+    let mut task = RigTask::new(
         device,
         supervisor,
-        program,
+        SweepProgram::new(program, rate_hz, shared.clone()),
         producer,
         shared.clone(),
         rate_hz,
@@ -262,7 +262,7 @@ pub fn command(args: &SweepCliArgs) -> Result<(), CliError> {
     }
     drop(hpu_poller);
     drop(latency_hold);
-    let producer = task.into_recorder();
+    let (producer, _) = task.into_parts();
     let dropped = producer.dropped();
     drop(producer);
     let summary = recorder.finish().map_err(|e| CliError::Failed(e.into()))?;

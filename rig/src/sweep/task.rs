@@ -1,19 +1,23 @@
-//! One tick of the sweep, as the real-time loop runs it: poll the device, let the
-//! supervisor observe, ask the program, filter through the safety layer, send,
-//! record. Nothing here allocates, locks or logs. The HPU, when configured, is
-//! read from its poller's seqlock (no lock, no I/O on this thread).
+//! One tick of a test on the rig, as the real-time loop runs it: poll the device,
+//! let the supervisor observe, ask the test program, filter through the safety
+//! layer, send, record. The run's phases (arm, start, run, stop, halt) are the
+//! same for every program; what moves is a [`TestProgram`] (the sweep's
+//! [`SweepProgram`], the hardware-in-the-loop co-simulation). Nothing here
+//! allocates, locks or logs. The HPU, when configured, is read from its poller's
+//! seqlock (no lock, no I/O on this thread).
 
 use std::fmt::Write as _;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicU8, Ordering};
 use std::sync::Arc;
 
 use hisrig_drivers::device::ActuatorSetpoint;
-use hisrig_drivers::device::Device;
+use hisrig_drivers::device::{Device, Measurements};
 use hisrig_drivers::hpu::registers::PumpState;
 use hisrig_drivers::hpu::{HpuShared, HpuSnapshot};
 use hisrig_model::signals::Motion;
 use hisrig_safety::{
-    Decision, Event as SafetyEvent, HpuObservation, Refusal, Request, RunState, Supervisor,
+    AbortReason, Decision, Event as SafetyEvent, HpuObservation, Refusal, Request, RunState,
+    Supervisor,
 };
 
 use super::link;
@@ -75,6 +79,95 @@ impl Shared {
     }
 }
 
+/// What a test program asks for in one Running cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ProgramStep {
+    /// Positions (m, left and right) for the safety layer to send.
+    Request([f64; 2]),
+    /// The program is over: stop safely, the run completed.
+    Finished,
+    /// Stop the run as a fault, for the program's own reason.
+    Abort {
+        /// Why.
+        reason: AbortReason,
+        /// The value past its limit.
+        value: f64,
+        /// The limit.
+        limit: f64,
+    },
+}
+
+/// What moves the rig: asked once per Running cycle, in the loop thread, so it
+/// must not allocate, lock, log or do I/O.
+pub trait TestProgram: Send {
+    /// The request of the `tick`-th Running cycle (program time = tick / rate),
+    /// given this cycle's measurements (`now_s`: loop time).
+    fn step(&mut self, tick: u64, now_s: f64, m: &Measurements) -> ProgramStep;
+
+    /// Adds the program's own fields to this cycle's sample; `running` is false
+    /// outside the Running phase.
+    fn fill(&self, sample: &mut Sample, running: bool);
+
+    /// A note for the run's events, if the program has one this cycle (taken once).
+    fn take_note(&mut self) -> Option<(EventKind, FixedText)> {
+        None
+    }
+}
+
+/// The sweep as a test program: the stepped sines or chirp of [`Program`],
+/// sampled at program time.
+pub struct SweepProgram {
+    program: Program,
+    rate_hz: f64,
+    shared: Arc<Shared>,
+    /// The present motion code, segment, frequency and time into the segment.
+    current: (u8, u32, f64, f64),
+}
+
+impl SweepProgram {
+    /// The sweep `program` at loop rate `rate_hz`; the display reads its motion and
+    /// frequency from `shared`.
+    pub fn new(program: Program, rate_hz: f64, shared: Arc<Shared>) -> Self {
+        SweepProgram {
+            program,
+            rate_hz,
+            shared,
+            current: (0, 0, 0.0, f64::NAN),
+        }
+    }
+}
+
+impl TestProgram for SweepProgram {
+    fn step(&mut self, tick: u64, _now_s: f64, _m: &Measurements) -> ProgramStep {
+        let tp = tick as f64 / self.rate_hz;
+        let Some(s) = self.program.sample(tp) else {
+            return ProgramStep::Finished;
+        };
+        let st = s.signal.strokes;
+        // Segments numbered across the parts, so each (motion, frequency) is one.
+        let segment = (s.part * 1000 + s.signal.segment) as u32;
+        self.current = (
+            motion_code(s.motion),
+            segment,
+            s.signal.freq_hz,
+            s.signal.segment_t_s,
+        );
+        self.shared
+            .motion
+            .store(motion_code(s.motion), Ordering::Relaxed);
+        self.shared
+            .freq_bits
+            .store(s.signal.freq_hz.to_bits(), Ordering::Relaxed);
+        ProgramStep::Request([st.z_l_m, st.z_r_m])
+    }
+
+    fn fill(&self, s: &mut Sample, running: bool) {
+        if running {
+            (s.motion, s.segment, s.freq_hz, s.segment_t_s) = self.current;
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
     /// Waiting for the pre-run checks, then Arm.
@@ -99,38 +192,35 @@ enum Phase {
 /// Longest wait for the pre-run checks and for the device to enable (s).
 const ARM_TIMEOUT_S: f64 = 3.0;
 
-/// The sweep's tick.
-pub struct SweepTask {
+/// The tick of a run of test program `P`.
+pub struct RigTask<P> {
     device: Box<dyn Device + Send>,
     supervisor: Supervisor,
-    program: Program,
+    program: P,
     recorder: RecorderProducer,
     shared: Arc<Shared>,
     phase: Phase,
     rate_hz: f64,
     last_setpoints: [ActuatorSetpoint; 2],
     halt_cycles: u64,
-    /// The program's present motion code, segment, frequency and time into the
-    /// segment (for the sample).
-    current: (u8, u32, f64, f64),
     /// The HPU poller's hand-over and the latest snapshot read from it.
     hpu: Option<(Arc<HpuShared>, Option<HpuSnapshot>)>,
     /// Why arming or starting was last refused (reported when it never passes).
     last_refusal: Option<Refusal>,
 }
 
-impl SweepTask {
+impl<P: TestProgram> RigTask<P> {
     /// A task ready to run; everything it needs is allocated here.
     pub fn new(
         device: Box<dyn Device + Send>,
         supervisor: Supervisor,
-        program: Program,
+        program: P,
         recorder: RecorderProducer,
         shared: Arc<Shared>,
         rate_hz: f64,
     ) -> Self {
         let halt_cycles = supervisor.safe_stop_bound_cycles() as u64 + (0.5 * rate_hz) as u64;
-        SweepTask {
+        RigTask {
             device,
             supervisor,
             program,
@@ -140,7 +230,6 @@ impl SweepTask {
             rate_hz,
             last_setpoints: [ActuatorSetpoint::default(); 2],
             halt_cycles,
-            current: (0, 0, 0.0, f64::NAN),
             hpu: None,
             last_refusal: None,
         }
@@ -180,9 +269,9 @@ impl SweepTask {
         received_s
     }
 
-    /// The recorder's producer (to read its drop count at the end).
-    pub fn into_recorder(self) -> RecorderProducer {
-        self.recorder
+    /// The recorder's producer (to read its drop count at the end) and the program.
+    pub fn into_parts(self) -> (RecorderProducer, P) {
+        (self.recorder, self.program)
     }
 
     fn event(&mut self, t: &CycleTiming, kind: EventKind, text: &FixedText) {
@@ -220,7 +309,7 @@ impl SweepTask {
         }
     }
 
-    fn advance_phase(&mut self, t: &CycleTiming, state: RunState) -> [f64; 2] {
+    fn advance_phase(&mut self, t: &CycleTiming, state: RunState, m: &Measurements) -> [f64; 2] {
         let now = t.t_s;
         let stop = self.shared.stop_requested.load(Ordering::Relaxed);
         let mut requested = [
@@ -276,42 +365,38 @@ impl SweepTask {
                     self.phase
                 }
             }
-            Phase::Running { tick } => {
-                let tp = tick as f64 / self.rate_hz;
-                match self.program.sample(tp) {
-                    Some(s) if !stop => {
-                        let st = s.signal.strokes;
-                        requested = [st.z_l_m, st.z_r_m];
-                        // Segments numbered across the parts, so each (motion, frequency) is one.
-                        let segment = (s.part * 1000 + s.signal.segment) as u32;
-                        self.current = (
-                            motion_code(s.motion),
-                            segment,
-                            s.signal.freq_hz,
-                            s.signal.segment_t_s,
-                        );
-                        self.shared
-                            .program_us
-                            .store((tp * 1e6) as u64, Ordering::Relaxed);
-                        self.shared
-                            .motion
-                            .store(motion_code(s.motion), Ordering::Relaxed);
-                        self.shared
-                            .freq_bits
-                            .store(s.signal.freq_hz.to_bits(), Ordering::Relaxed);
-                        Phase::Running { tick: tick + 1 }
-                    }
-                    other => {
-                        let _ = self.supervisor.request(Request::Stop);
-                        let outcome = if other.is_none() {
-                            Outcome::Completed
-                        } else {
-                            Outcome::Interrupted
-                        };
-                        Phase::Stopping { outcome }
-                    }
+            Phase::Running { .. } if stop => {
+                let _ = self.supervisor.request(Request::Stop);
+                Phase::Stopping {
+                    outcome: Outcome::Interrupted,
                 }
             }
+            Phase::Running { tick } => match self.program.step(tick, now, m) {
+                ProgramStep::Request(r) => {
+                    requested = r;
+                    let tp = tick as f64 / self.rate_hz;
+                    self.shared
+                        .program_us
+                        .store((tp * 1e6) as u64, Ordering::Relaxed);
+                    Phase::Running { tick: tick + 1 }
+                }
+                ProgramStep::Finished => {
+                    let _ = self.supervisor.request(Request::Stop);
+                    Phase::Stopping {
+                        outcome: Outcome::Completed,
+                    }
+                }
+                ProgramStep::Abort {
+                    reason,
+                    value,
+                    limit,
+                } => {
+                    // The fault's safe stop starts this cycle; the phase follows the
+                    // supervisor's state into Halting next cycle.
+                    self.supervisor.abort(reason, value, limit);
+                    Phase::Running { tick }
+                }
+            },
             Phase::Stopping { outcome } => {
                 if state == RunState::Idle {
                     self.finish(t, outcome);
@@ -369,14 +454,17 @@ fn motion_code(m: Motion) -> u8 {
     }
 }
 
-impl Task for SweepTask {
+impl<P: TestProgram> Task for RigTask<P> {
     fn tick(&mut self, t: &CycleTiming) -> Control {
         let now = t.t_s;
         let m = *self.device.poll(now);
         let obs = link::observation(&m);
         let hpu_received_s = self.observe_hpu(now);
         let state = self.supervisor.observe(now, &obs);
-        let requested = self.advance_phase(t, state);
+        let requested = self.advance_phase(t, state, &m);
+        if let Some((kind, text)) = self.program.take_note() {
+            self.event(t, kind, &text);
+        }
         let d = self.supervisor.filter(requested);
         if let Some(c) = d.device_command {
             let _ = self.device.command(link::command(c));
@@ -424,9 +512,8 @@ impl Task for SweepTask {
             s.device_state = st.value.state as u8;
             s.device_faults = st.value.faults.0;
         }
-        if let Phase::Running { .. } = self.phase {
-            (s.motion, s.segment, s.freq_hz, s.segment_t_s) = self.current;
-        }
+        self.program
+            .fill(&mut s, matches!(self.phase, Phase::Running { .. }));
         s.wake_latency_s = t.wake_latency_s;
         s.compute_s = t.last_compute_s;
         s.overruns = t.overruns;
