@@ -1,9 +1,12 @@
 //! hisrig physics and signal processing: HIS hydraulics, the vehicle, track, wind,
 //! comfort and safety indices, the offline scenarios, excitation signals and
 //! characterisation. Pure computation: no I/O, no threads, no allocation in `step`.
+//! The actuator delay compensators of the hardware-in-the-loop co-simulation
+//! (polynomial and adaptive) are in [`compensation`].
 
 pub mod characterise;
 pub mod comfort;
+pub mod compensation;
 pub mod his;
 pub mod scenario;
 pub mod signals;
