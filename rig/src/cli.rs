@@ -40,6 +40,21 @@ enum Command {
     /// (safe stop done), 4 fault (safe stop done), 5 e-stop, 6 pre-run checks failed
     /// (nothing moved).
     Sweep(SweepCliArgs),
+    /// Hardware-in-the-loop co-simulation: the vehicle model runs in the real-time
+    /// loop, one wheelset's HIS is the prototype on the rig (its measured forces go
+    /// into the model, the model's strokes to its actuators, delay-compensated);
+    /// the other wheelsets use the numerical HIS.
+    ///
+    /// Runs the all-numerical prediction first and refuses (nothing moves) when its
+    /// strokes or forces leave the rig's envelope; during the run, a command the
+    /// envelope would shape, or the energy indicator past
+    /// hil.energy_stop_ratio, stops safely (never clipped silently). The run
+    /// folder gets config.toml, run.mcap, indices.json (the keys of `hisrig sim`
+    /// plus tracking_rms_error_ratio, tracking_peak_error_ratio,
+    /// estimated_delay_s), prediction.json, report.md and plots.
+    ///
+    /// Exit codes as `hisrig sweep`.
+    Hil(HilCliArgs),
     /// Report of a recorded run: characterisation from the measured signals with the
     /// HIS model's prediction for the same motion, loop timing, safety events.
     ///
@@ -301,6 +316,40 @@ pub struct SweepCliArgs {
     pub out: Option<PathBuf>,
 }
 
+/// Arguments of `hisrig hil`; each overrides the rig config.
+#[derive(Debug, Clone, Args)]
+pub struct HilCliArgs {
+    /// Which scenario.
+    #[arg(value_enum)]
+    pub scenario: sim::Scenario,
+    /// Rig config (TOML: [rig], [safety], [simdev], [his], [hil]) [default: built-in defaults].
+    #[arg(long, value_name = "RIG.toml")]
+    pub config: Option<PathBuf>,
+    /// Scenario file ([vehicle], [his] of the numerical wheelsets, [ride],
+    /// [crosswind], [gust], [aero]; as `hisrig sim --config`) [default: built-in defaults].
+    #[arg(long, value_name = "FILE")]
+    pub vehicle: Option<PathBuf>,
+    /// sim (in-process simulated device) or can:IFACE (e.g. can:vcan0) [default: sim].
+    #[arg(long, value_name = "sim|can:IFACE")]
+    pub device: Option<String>,
+    /// The wheelset on the rig, 1 (leading) to 4 [default: 1].
+    #[arg(long, value_name = "1..4")]
+    pub physical_wheelset: Option<u8>,
+    /// Delay compensation [default: ats].
+    #[arg(long, value_name = "none|poly|ats")]
+    pub compensation: Option<String>,
+    /// Simulated (and real) time of the scenario, a shorter window for quick checks
+    /// (s) [default: the scenario file's, 300 for ride, 20 for crosswind].
+    #[arg(long, value_name = "S")]
+    pub duration_s: Option<f64>,
+    /// Loop rate (Hz) [default: 1000; the model steps once per cycle].
+    #[arg(long, value_name = "HZ")]
+    pub rate_hz: Option<f64>,
+    /// Run folder to create (must not exist or be empty) [default: runs/hil-<scenario>-<time>].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
 /// A failure with the exit code it maps to.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
@@ -355,6 +404,7 @@ fn init_logging() {
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Sweep(args) => sweep::command(&args),
+        Command::Hil(args) => crate::hil::command(&args),
         Command::Report { mcap, out } => report::command(&mcap, out.as_deref()),
         Command::Model(ModelCommand::Sweep(args)) => model_sweep::command(&args),
         Command::Vehicle(cmd) => crate::vehicle_cmd::command(&cmd),

@@ -141,7 +141,7 @@ impl CrosswindRun {
         let roll = out.car_body_roll_rad;
         self.roll_max_rad = self.roll_max_rad.max(roll.abs());
         let ui = ui[0].max(ui[1]);
-        if k % self.every == 0 {
+        if k.is_multiple_of(self.every) {
             let h = &mut self.history;
             h.t_s.push(t);
             h.wind_mps.push(w);
@@ -187,7 +187,7 @@ pub fn run_crosswind(
         match run.step(&mut vehicle) {
             Step::Stepped(_) => {
                 let k = run.steps_taken();
-                if k % 5_000 == 0 {
+                if k.is_multiple_of(5_000) {
                     progress(k as f64 / steps as f64);
                 }
             }

@@ -105,6 +105,19 @@ pub struct RideRun {
     k: usize,
     steps: usize,
     dt_s: f64,
+    fade_in_s: f64,
+}
+
+/// The fade-in weight at `t_s` of a fade over `fade_s` and its rate (1/s): C2
+/// smoothstep, 0 at the start, 1 from `fade_s` on.
+fn fade(t_s: f64, fade_s: f64) -> (f64, f64) {
+    if fade_s <= 0.0 || t_s >= fade_s {
+        return (1.0, 0.0);
+    }
+    let u = (t_s / fade_s).max(0.0);
+    let w = u * u * u * (10.0 + u * (6.0 * u - 15.0));
+    let dw = 30.0 * u * u * (1.0 - u) * (1.0 - u) / fade_s;
+    (w, dw)
 }
 
 impl RideRun {
@@ -159,6 +172,7 @@ impl RideRun {
             k: 0,
             steps,
             dt_s,
+            fade_in_s: settings.fade_in_s,
         })
     }
 
@@ -184,6 +198,17 @@ impl RideRun {
         let v = self.speed_m_s;
         self.input.track =
             track_under_wheelsets(&self.track, &self.positions, self.s0_m + v * t, v);
+        let (w, dw) = fade(t, self.fade_in_s);
+        if w < 1.0 {
+            for wt in &mut self.input.track {
+                wt.v_z_m_s = w * wt.v_z_m_s + dw * wt.z_m;
+                wt.z_m *= w;
+                wt.v_y_m_s = w * wt.v_y_m_s + dw * wt.y_m;
+                wt.y_m *= w;
+                wt.roll_rate_rad_s = w * wt.roll_rate_rad_s + dw * wt.roll_rad;
+                wt.roll_rad *= w;
+            }
+        }
         let out = vehicle.step(&self.input, self.dt_s);
         if out.input_rejected {
             return Step::Rejected { t_s: t };
@@ -195,7 +220,7 @@ impl RideRun {
         }
         let [_, ay, az] = vehicle.floor_acceleration(&self.centre);
         let ay_centre = lateral_specific_force_mps2(ay, roll);
-        if k % self.every == 0 {
+        if k.is_multiple_of(self.every) {
             let h = &mut self.history;
             h.t_s.push(t);
             h.roll_rad.push(roll);
@@ -250,7 +275,7 @@ pub fn run_ride(
         match run.step(&mut vehicle) {
             Step::Stepped(_) => {
                 let k = run.steps_taken();
-                if k % 10_000 == 0 {
+                if k.is_multiple_of(10_000) {
                     progress(k as f64 / steps as f64);
                 }
             }

@@ -56,6 +56,12 @@ pub struct RideSettings {
     pub step_s: f64,
     /// Spacing of the recorded time history (s), default 0.01.
     pub history_interval_s: f64,
+    /// The irregularities fade in over this time from the start (C2 smoothstep,
+    /// s), default 2, at most `discard_s`: the car starts at rest on a level track,
+    /// and a sudden irregularity would kick the primary strokes (a rig's actuators
+    /// cannot follow a velocity jump). Inside the discarded start-up, so N_MV does
+    /// not see it.
+    pub fade_in_s: f64,
 }
 
 impl Default for RideSettings {
@@ -69,6 +75,7 @@ impl Default for RideSettings {
             wb: WbSet::En,
             step_s: DEFAULT_STEP_S,
             history_interval_s: 0.01,
+            fade_in_s: 2.0,
         }
     }
 }
@@ -109,6 +116,13 @@ impl RideSettings {
                 "ride.discard_s",
                 self.discard_s,
                 "must be in [0, 600] s",
+            ));
+        }
+        if !(self.fade_in_s.is_finite() && (0.0..=self.discard_s).contains(&self.fade_in_s)) {
+            return Err(invalid(
+                "ride.fade_in_s",
+                self.fade_in_s,
+                &format!("must be in [0, ride.discard_s = {}] s", self.discard_s),
             ));
         }
         self.band_m

@@ -30,7 +30,7 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-pub use sample::{Event, EventKind, FixedText, Sample, FIXED_TEXT_CAPACITY};
+pub use sample::{Event, EventKind, FixedText, HilSample, Sample, FIXED_TEXT_CAPACITY};
 
 use writer::McapSink;
 
@@ -96,6 +96,8 @@ pub struct RecorderConfig {
     pub run_start_unix_ns: Option<u64>,
     /// Record `/hpu/status` too (the run watches a hydraulic power unit).
     pub hpu: bool,
+    /// Record `/hil/state` too (a hardware-in-the-loop co-simulation).
+    pub hil: bool,
 }
 
 impl RecorderConfig {
@@ -116,7 +118,14 @@ impl RecorderConfig {
             metadata: Vec::new(),
             run_start_unix_ns: None,
             hpu: false,
+            hil: false,
         }
+    }
+
+    /// Records `/hil/state` as well.
+    pub fn with_hil(mut self) -> Self {
+        self.hil = true;
+        self
     }
 
     /// Records `/hpu/status` as well.
@@ -327,6 +336,9 @@ pub fn start(cfg: RecorderConfig) -> Result<(RecorderProducer, RecorderThread), 
     if cfg.hpu {
         topic_list.push(topics::HPU.topic);
     }
+    if cfg.hil {
+        topic_list.push(topics::HIL.topic);
+    }
     start_meta.insert("topics".into(), topic_list.join(","));
     let sink = McapSink::create(
         &cfg.path,
@@ -335,6 +347,7 @@ pub fn start(cfg: RecorderConfig) -> Result<(RecorderProducer, RecorderThread), 
         &cfg.metadata,
         start_meta,
         cfg.hpu,
+        cfg.hil,
     )?;
 
     let (mut samples_tx, mut samples_rx) = rtrb::RingBuffer::<Sample>::new(cfg.queue_capacity);

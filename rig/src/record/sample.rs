@@ -74,6 +74,79 @@ pub struct Sample {
     /// Samples the recorder queue refused so far (the loop's copy of
     /// [`RecorderProducer::dropped`](super::RecorderProducer::dropped)).
     pub queue_full_drops: u64,
+    /// The hardware-in-the-loop co-simulation's cycle (`/hil/state`; `NaN` outside
+    /// a HIL run).
+    pub hil: HilSample,
+}
+
+/// What a hardware-in-the-loop cycle adds to its [`Sample`]: the model's side of the
+/// loop, in the model's units and the HIS sign convention (compression positive),
+/// and the compensator's and quality indicators' state. Pairs are `[left, right]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HilSample {
+    /// Simulated time of the vehicle model at the end of this cycle's step, s
+    /// (`NaN` before the scenario starts and after it ends).
+    pub model_t_s: f64,
+    /// Strokes the model wants the prototype to have now (its previous step's
+    /// result), m.
+    pub desired_m: [f64; 2],
+    /// Rates of the desired strokes, m/s.
+    pub desired_velocity_m_s: [f64; 2],
+    /// Measured strokes in model units, m (rig positions through the mapping).
+    pub measured_m: [f64; 2],
+    /// The compensated commands in model units, m (before the mapping to the rig).
+    pub command_m: [f64; 2],
+    /// Forces handed to the model for the physical wheelset (measured, through the
+    /// mapping), N.
+    pub model_force_n: [f64; 2],
+    /// desired - measured, m.
+    pub tracking_error_m: [f64; 2],
+    /// The compensators' delay estimates, s.
+    pub estimated_delay_s: [f64; 2],
+    /// The compensators' amplitude factors (1: no amplitude error).
+    pub amplitude: [f64; 2],
+    /// Energy the loop has added to the model so far (both sides), J.
+    pub energy_added_j: f64,
+    /// Energy the prototype has dissipated so far (both sides), J.
+    pub energy_dissipated_j: f64,
+    /// Car body roll angle, rad (left side up).
+    pub roll_rad: f64,
+    /// Lateral specific force at the floor's centre, m/s^2 (ride).
+    pub ay_centre_mps2: f64,
+    /// Vertical acceleration at the floor's centre, m/s^2 (ride).
+    pub az_centre_mps2: f64,
+    /// Wind speed the car body sees, m/s (crosswind).
+    pub wind_mps: f64,
+    /// Unloading index of the front bogie, larger side (crosswind).
+    pub ui: f64,
+}
+
+impl HilSample {
+    /// Everything unknown.
+    pub const UNKNOWN: HilSample = HilSample {
+        model_t_s: f64::NAN,
+        desired_m: [f64::NAN; 2],
+        desired_velocity_m_s: [f64::NAN; 2],
+        measured_m: [f64::NAN; 2],
+        command_m: [f64::NAN; 2],
+        model_force_n: [f64::NAN; 2],
+        tracking_error_m: [f64::NAN; 2],
+        estimated_delay_s: [f64::NAN; 2],
+        amplitude: [f64::NAN; 2],
+        energy_added_j: f64::NAN,
+        energy_dissipated_j: f64::NAN,
+        roll_rad: f64::NAN,
+        ay_centre_mps2: f64::NAN,
+        az_centre_mps2: f64::NAN,
+        wind_mps: f64::NAN,
+        ui: f64::NAN,
+    };
+}
+
+impl Default for HilSample {
+    fn default() -> Self {
+        HilSample::UNKNOWN
+    }
 }
 
 impl Sample {

@@ -161,6 +161,44 @@ pub const HPU: Topic = Topic {
     ],
 };
 
+/// `/hil/state`: recorded only in a hardware-in-the-loop run
+/// ([`RecorderConfig::with_hil`](super::RecorderConfig::with_hil)). Model units and
+/// the HIS sign convention (compression positive).
+#[rustfmt::skip]
+pub const HIL: Topic = Topic {
+    topic: "/hil/state",
+    schema_name: "hisrig.HilState",
+    description: "Hardware in the loop: the model's desired strokes, the compensated commands, the measured strokes and forces handed to the model, compensator estimates, energy indicator and the vehicle states of the indices",
+    fields: &[
+        CYCLE,
+        T_S,
+        f("model_t_s", N, "simulated time of the vehicle model, s"),
+        f("desired_left_m", N, "stroke the model wants now, left, m (compression positive)"),
+        f("desired_right_m", N, "stroke the model wants now, right, m"),
+        f("desired_velocity_left_m_s", N, "its rate, left, m/s"),
+        f("desired_velocity_right_m_s", N, "its rate, right, m/s"),
+        f("measured_left_m", N, "measured stroke in model units, left, m"),
+        f("measured_right_m", N, "measured stroke in model units, right, m"),
+        f("command_left_m", N, "compensated command in model units, left, m"),
+        f("command_right_m", N, "compensated command in model units, right, m"),
+        f("model_force_left_n", N, "force handed to the model, left, N"),
+        f("model_force_right_n", N, "force handed to the model, right, N"),
+        f("tracking_error_left_m", N, "desired - measured, left, m"),
+        f("tracking_error_right_m", N, "desired - measured, right, m"),
+        f("estimated_delay_left_s", N, "compensator's delay estimate, left, s"),
+        f("estimated_delay_right_s", N, "compensator's delay estimate, right, s"),
+        f("amplitude_left", N, "compensator's amplitude factor, left"),
+        f("amplitude_right", N, "compensator's amplitude factor, right"),
+        f("energy_added_j", N, "energy the loop added to the model so far, J"),
+        f("energy_dissipated_j", N, "energy the prototype dissipated so far, J"),
+        f("roll_rad", N, "car body roll angle, rad (left side up)"),
+        f("ay_centre_mps2", N, "lateral specific force at the floor's centre, m/s^2 (ride)"),
+        f("az_centre_mps2", N, "vertical acceleration at the floor's centre, m/s^2 (ride)"),
+        f("wind_mps", N, "wind speed the car body sees, m/s (crosswind)"),
+        f("ui", N, "unloading index of the front bogie, larger side (crosswind)"),
+    ],
+};
+
 /// `/loop/timing`.
 #[rustfmt::skip]
 pub const TIMING: Topic = Topic {
@@ -475,6 +513,99 @@ pub fn hpu_json(s: &Sample, out: &mut Vec<u8>) {
 }
 
 #[derive(Serialize)]
+struct HilMsg {
+    cycle: u64,
+    #[serde(skip_serializing_if = "not_finite")]
+    t_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    model_t_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    desired_left_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    desired_right_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    desired_velocity_left_m_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    desired_velocity_right_m_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    measured_left_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    measured_right_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    command_left_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    command_right_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    model_force_left_n: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    model_force_right_n: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    tracking_error_left_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    tracking_error_right_m: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    estimated_delay_left_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    estimated_delay_right_s: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    amplitude_left: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    amplitude_right: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    energy_added_j: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    energy_dissipated_j: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    roll_rad: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    ay_centre_mps2: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    az_centre_mps2: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    wind_mps: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    ui: f64,
+}
+
+/// Writes the `/hil/state` message of `s` into `out` (cleared first).
+pub fn hil_json(s: &Sample, out: &mut Vec<u8>) {
+    out.clear();
+    let h = &s.hil;
+    // Plain numbers always serialise.
+    let _ = serde_json::to_writer(
+        &mut *out,
+        &HilMsg {
+            cycle: s.cycle,
+            t_s: s.t_s,
+            model_t_s: h.model_t_s,
+            desired_left_m: h.desired_m[0],
+            desired_right_m: h.desired_m[1],
+            desired_velocity_left_m_s: h.desired_velocity_m_s[0],
+            desired_velocity_right_m_s: h.desired_velocity_m_s[1],
+            measured_left_m: h.measured_m[0],
+            measured_right_m: h.measured_m[1],
+            command_left_m: h.command_m[0],
+            command_right_m: h.command_m[1],
+            model_force_left_n: h.model_force_n[0],
+            model_force_right_n: h.model_force_n[1],
+            tracking_error_left_m: h.tracking_error_m[0],
+            tracking_error_right_m: h.tracking_error_m[1],
+            estimated_delay_left_s: h.estimated_delay_s[0],
+            estimated_delay_right_s: h.estimated_delay_s[1],
+            amplitude_left: h.amplitude[0],
+            amplitude_right: h.amplitude[1],
+            energy_added_j: h.energy_added_j,
+            energy_dissipated_j: h.energy_dissipated_j,
+            roll_rad: h.roll_rad,
+            ay_centre_mps2: h.ay_centre_mps2,
+            az_centre_mps2: h.az_centre_mps2,
+            wind_mps: h.wind_mps,
+            ui: h.ui,
+        },
+    );
+}
+
+#[derive(Serialize)]
 struct TimingMsg {
     cycle: u64,
     #[serde(skip_serializing_if = "not_finite")]
@@ -609,7 +740,7 @@ pub fn event_json(e: &Event, out: &mut Vec<u8>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::sample::EventKind;
+    use crate::record::sample::{EventKind, HilSample};
 
     fn keys(json: &[u8]) -> Vec<String> {
         let v: Value = serde_json::from_slice(json).unwrap();
@@ -655,6 +786,24 @@ mod tests {
             t_s: 0.007,
             device_faults: DeviceFaults::ESTOP | (1 << 15),
             measured_position_m: [0.001, 0.01],
+            hil: HilSample {
+                model_t_s: 1.0,
+                desired_m: [1e-3; 2],
+                desired_velocity_m_s: [1e-2; 2],
+                measured_m: [1e-3; 2],
+                command_m: [1e-3; 2],
+                model_force_n: [1e3; 2],
+                tracking_error_m: [1e-6; 2],
+                estimated_delay_s: [0.011; 2],
+                amplitude: [1.0; 2],
+                energy_added_j: 0.1,
+                energy_dissipated_j: 2.0,
+                roll_rad: 0.01,
+                ay_centre_mps2: 0.1,
+                az_centre_mps2: 0.2,
+                wind_mps: 30.0,
+                ui: 0.3,
+            },
             ..Sample::default()
         }
     }
@@ -670,6 +819,9 @@ mod tests {
         hpu_json(&full_sample(), &mut buf);
         assert_eq!(keys(&buf), field_names(&HPU));
         check_types(&HPU, &buf);
+        hil_json(&full_sample(), &mut buf);
+        assert_eq!(keys(&buf), field_names(&HIL));
+        check_types(&HIL, &buf);
         let e = Event::new(1.5, 1500, EventKind::Fault, "watchdog");
         event_json(&e, &mut buf);
         assert_eq!(keys(&buf), field_names(&EVENTS));
@@ -680,7 +832,7 @@ mod tests {
     /// properties of one type each (no type lists, no `null`), array items of one type.
     #[test]
     fn schemas_are_what_foxglove_parses() {
-        for topic in TOPICS.iter().chain([&HPU]) {
+        for topic in TOPICS.iter().chain([&HPU, &HIL]) {
             let schema = topic.json_schema();
             let order: Vec<&String> = schema["properties"].as_object().unwrap().keys().collect();
             let text = String::from_utf8(topic.json_schema_bytes()).unwrap();

@@ -25,6 +25,8 @@ pub(crate) struct McapSink {
     sample_channels: [u16; SAMPLE_TOPICS.len()],
     /// `/hpu/status`, when the run watches an HPU.
     hpu_channel: Option<u16>,
+    /// `/hil/state`, in a hardware-in-the-loop run.
+    hil_channel: Option<u16>,
     event_channel: u16,
     buf: Vec<u8>,
     run_start_unix_ns: u64,
@@ -57,6 +59,7 @@ impl McapSink {
         metadata: &[(String, BTreeMap<String, String>)],
         start_metadata: BTreeMap<String, String>,
         hpu: bool,
+        hil: bool,
     ) -> Result<Self, RecordError> {
         let file = File::create(path).map_err(|source| RecordError::Create {
             path: path.to_path_buf(),
@@ -119,12 +122,18 @@ impl McapSink {
         } else {
             None
         };
+        let hil_channel = if hil {
+            Some(channel(&topics::HIL)?)
+        } else {
+            None
+        };
         writer.flush().map_err(mcap_err)?;
         Ok(McapSink {
             path: path.to_path_buf(),
             writer,
             sample_channels,
             hpu_channel,
+            hil_channel,
             event_channel,
             buf: Vec::with_capacity(1024),
             run_start_unix_ns,
@@ -189,6 +198,10 @@ impl McapSink {
         // The HPU's status from its first reading on.
         if let (Some(channel_id), true) = (self.hpu_channel, s.hpu_status_age_s.is_finite()) {
             topics::hpu_json(s, &mut self.buf);
+            self.write_buf(channel_id, sequence, log_time)?;
+        }
+        if let Some(channel_id) = self.hil_channel {
+            topics::hil_json(s, &mut self.buf);
             self.write_buf(channel_id, sequence, log_time)?;
         }
         self.dirty = true;

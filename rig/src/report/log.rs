@@ -142,6 +142,59 @@ struct TimingMsg {
     queue_full_drops: u64,
 }
 
+#[derive(Deserialize)]
+struct HilMsg {
+    cycle: u64,
+    #[serde(default = "nan")]
+    model_t_s: f64,
+    #[serde(default = "nan")]
+    desired_left_m: f64,
+    #[serde(default = "nan")]
+    desired_right_m: f64,
+    #[serde(default = "nan")]
+    desired_velocity_left_m_s: f64,
+    #[serde(default = "nan")]
+    desired_velocity_right_m_s: f64,
+    #[serde(default = "nan")]
+    measured_left_m: f64,
+    #[serde(default = "nan")]
+    measured_right_m: f64,
+    #[serde(default = "nan")]
+    command_left_m: f64,
+    #[serde(default = "nan")]
+    command_right_m: f64,
+    #[serde(default = "nan")]
+    model_force_left_n: f64,
+    #[serde(default = "nan")]
+    model_force_right_n: f64,
+    #[serde(default = "nan")]
+    tracking_error_left_m: f64,
+    #[serde(default = "nan")]
+    tracking_error_right_m: f64,
+    #[serde(default = "nan")]
+    estimated_delay_left_s: f64,
+    #[serde(default = "nan")]
+    estimated_delay_right_s: f64,
+    #[serde(default = "nan")]
+    amplitude_left: f64,
+    #[serde(default = "nan")]
+    amplitude_right: f64,
+    #[serde(default = "nan")]
+    energy_added_j: f64,
+    #[serde(default = "nan")]
+    energy_dissipated_j: f64,
+    #[serde(default = "nan")]
+    roll_rad: f64,
+    #[serde(default = "nan")]
+    ay_centre_mps2: f64,
+    #[serde(default = "nan")]
+    az_centre_mps2: f64,
+    #[serde(default = "nan")]
+    wind_mps: f64,
+    #[serde(default = "nan")]
+    ui: f64,
+}
+
 #[derive(Clone, Copy)]
 enum Kind {
     Setpoint,
@@ -149,6 +202,7 @@ enum Kind {
     State,
     Timing,
     Events,
+    Hil,
     Other,
 }
 
@@ -199,6 +253,7 @@ impl RunLog {
                         t if t == topics::STATE.topic => Kind::State,
                         t if t == topics::TIMING.topic => Kind::Timing,
                         t if t == topics::EVENTS.topic => Kind::Events,
+                        t if t == topics::HIL.topic => Kind::Hil,
                         _ => Kind::Other,
                     };
                     channels.insert(c.id, kind);
@@ -273,6 +328,27 @@ impl RunLog {
                 r.queue_full_drops = m.queue_full_drops;
             }
             Some(Kind::Events) => self.events.push(serde_json::from_slice(data)?),
+            Some(Kind::Hil) => {
+                let m: HilMsg = serde_json::from_slice(data)?;
+                let h = &mut row(rows, m.cycle).hil;
+                h.model_t_s = m.model_t_s;
+                h.desired_m = [m.desired_left_m, m.desired_right_m];
+                h.desired_velocity_m_s =
+                    [m.desired_velocity_left_m_s, m.desired_velocity_right_m_s];
+                h.measured_m = [m.measured_left_m, m.measured_right_m];
+                h.command_m = [m.command_left_m, m.command_right_m];
+                h.model_force_n = [m.model_force_left_n, m.model_force_right_n];
+                h.tracking_error_m = [m.tracking_error_left_m, m.tracking_error_right_m];
+                h.estimated_delay_s = [m.estimated_delay_left_s, m.estimated_delay_right_s];
+                h.amplitude = [m.amplitude_left, m.amplitude_right];
+                h.energy_added_j = m.energy_added_j;
+                h.energy_dissipated_j = m.energy_dissipated_j;
+                h.roll_rad = m.roll_rad;
+                h.ay_centre_mps2 = m.ay_centre_mps2;
+                h.az_centre_mps2 = m.az_centre_mps2;
+                h.wind_mps = m.wind_mps;
+                h.ui = m.ui;
+            }
             Some(Kind::Other) | None => {}
         }
         Ok(())

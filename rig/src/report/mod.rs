@@ -38,7 +38,11 @@ pub struct Report {
 
 /// Reads `mcap` and analyses it (nothing is written).
 pub fn analyse(mcap: &Path) -> anyhow::Result<Report> {
-    let log = RunLog::read(mcap)?;
+    analyse_log(mcap, RunLog::read(mcap)?)
+}
+
+/// Analyses the recording `mcap`, read back as `log`.
+pub fn analyse_log(mcap: &Path, log: RunLog) -> anyhow::Result<Report> {
     let mut notes = Vec::new();
     let config = log.meta("config", "toml").map(RigConfig::from_toml_str);
     let cfg = match config {
@@ -103,7 +107,12 @@ pub fn analyse(mcap: &Path) -> anyhow::Result<Report> {
 /// `summary.csv`, `events.csv`, `report.md`, `hysteresis.png`,
 /// `dynamic_stiffness.png`, `timing.png`.
 pub fn write(mcap: &Path, out: &Path) -> anyhow::Result<Report> {
-    let report = analyse(mcap)?;
+    write_log(mcap, RunLog::read(mcap)?, out)
+}
+
+/// [`write`] for a recording already read back.
+pub fn write_log(mcap: &Path, log: RunLog, out: &Path) -> anyhow::Result<Report> {
+    let report = analyse_log(mcap, log)?;
     std::fs::create_dir_all(out)
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", out.display()))?;
     files::write_all(out, &report)?;
@@ -198,10 +207,18 @@ pub fn command(mcap: &Path, out: Option<&Path>) -> Result<(), CliError> {
             .filter(|p| !p.as_os_str().is_empty())
             .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
     });
-    let report = write(mcap, &out).map_err(|e| match e.downcast_ref::<log::LogError>() {
-        Some(log::LogError::NotARecording { .. }) => CliError::Usage(e.to_string()),
-        _ => CliError::Failed(e),
+    let log = RunLog::read(mcap).map_err(|e| match e {
+        log::LogError::NotARecording { .. } => CliError::Usage(e.to_string()),
+        _ => CliError::Failed(e.into()),
     })?;
+    // A hardware-in-the-loop run has its own report.
+    if log.metadata.contains_key(crate::hil::METADATA) {
+        let r = crate::hil::report::write(mcap, &log, &out).map_err(CliError::Failed)?;
+        crate::hil::report::print(&r);
+        println!("report: {}", out.join("report.md").display());
+        return Ok(());
+    }
+    let report = write_log(mcap, log, &out).map_err(CliError::Failed)?;
     print_summary(&report);
     println!("report: {}", out.join("report.md").display());
     Ok(())

@@ -1,8 +1,8 @@
 //! `hisrig sim ride|crosswind` and `hisrig study`: the offline scenarios of the
 //! research on the vehicle model, one run or all train types in parallel.
 
-mod figures;
-mod run;
+pub(crate) mod figures;
+pub(crate) mod run;
 pub mod study;
 
 use std::path::Path;
@@ -14,7 +14,7 @@ use hisrig_model::wind::CrosswindConfig;
 use serde::Deserialize;
 
 use crate::cli::CliError;
-pub use run::{command, run_one, RunOutcome, Scenario};
+pub use run::{command, indices_json, run_one, RunOutcome, Scenario};
 
 /// Everything a scenario file may hold; every table is optional.
 #[derive(Debug, Clone)]
@@ -60,25 +60,33 @@ impl ScenarioFile {
             return Ok(ScenarioFile::defaults());
         };
         let name = path.display();
-        let bad = |e: &dyn std::fmt::Display| CliError::Usage(format!("--config {name}: {e}"));
-        let text = std::fs::read_to_string(path).map_err(|e| bad(&format!("cannot read: {e}")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| CliError::Usage(format!("--config {name}: cannot read: {e}")))?;
+        ScenarioFile::from_toml_str(&text, &name.to_string())
+            .map_err(|e| CliError::Usage(format!("--config {name}: {e}")))
+    }
+
+    /// Parses the text of a scenario file (`source`: where it came from, for the
+    /// record); errors name the table and the key.
+    pub fn from_toml_str(text: &str, source: &str) -> Result<ScenarioFile, String> {
+        let bad = |e: &dyn std::fmt::Display| e.to_string();
         let has = |table: &str| {
             text.parse::<toml::Table>()
                 .map(|t| t.contains_key(table))
                 .unwrap_or(false)
         };
         let vehicle = if has("vehicle") {
-            VehicleParams::from_toml_str(&text).map_err(|e| bad(&e))?
+            VehicleParams::from_toml_str(text).map_err(|e| bad(&e))?
         } else {
             VehicleParams::default()
         };
         let his = if has("his") {
-            HisParams::from_toml_str(&text).map_err(|e| bad(&e))?
+            HisParams::from_toml_str(text).map_err(|e| bad(&e))?
         } else {
             HisParams::default()
         };
-        let wind = CrosswindConfig::from_toml_str(&text).map_err(|e| bad(&e))?;
-        let tables: Tables = toml::from_str(&text).map_err(|e| bad(&e))?;
+        let wind = CrosswindConfig::from_toml_str(text).map_err(|e| bad(&e))?;
+        let tables: Tables = toml::from_str(text).map_err(|e| bad(&e))?;
         let ride: RideSettings = match tables.ride {
             Some(v) => v
                 .try_into()
@@ -99,7 +107,7 @@ impl ScenarioFile {
             ride,
             crosswind,
             wind,
-            source: name.to_string(),
+            source: source.to_string(),
         })
     }
 }

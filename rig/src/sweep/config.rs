@@ -26,6 +26,8 @@ pub struct RigConfig {
     pub his: HisParams,
     /// The hydraulic power unit and interlock chain over Modbus RTU.
     pub hpu: HpuSection,
+    /// Hardware-in-the-loop co-simulation (`hisrig hil`).
+    pub hil: crate::hil::HilSection,
 }
 
 /// `[hpu]`: the hydraulic power unit on a serial port (Modbus RTU).
@@ -256,6 +258,7 @@ impl RigConfig {
             .validate()
             .map_err(|e| ConfigError(e.to_string()))?;
         self.hpu.validate()?;
+        self.hil.validate()?;
         Ok(())
     }
 }

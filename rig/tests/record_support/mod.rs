@@ -86,6 +86,8 @@ pub fn synth(cycle: u64) -> Sample {
         hpu_interlock: 0,
         hpu_pump: 0,
         hpu_polls_failed: 0,
+        // Not a hardware-in-the-loop run (the HIL tests cover /hil/state).
+        hil: hisrig::record::HilSample::UNKNOWN,
     }
 }
 

@@ -1,0 +1,161 @@
+//! The all-numerical prediction of a hardware-in-the-loop run: the same scenario
+//! and vehicle with every wheelset's HIS numerical. It gives the indices the HIL
+//! run is compared with, and, before anything moves, the strokes, rates and
+//! forces the physical wheelset will ask of the rig, checked against its envelope.
+
+use hisrig_model::scenario::{CrosswindRun, RideRun, Step};
+use hisrig_model::vehicle::{HisSource, PrimaryVertical, TrainType, Vehicle, VehicleConfig};
+use hisrig_safety::Limits;
+
+use super::config::HilSection;
+use super::program::ScenarioRun;
+use crate::sim::{RunOutcome, Scenario, ScenarioFile};
+
+/// The vehicle configuration of a run: the HIS layout with the file's HIS
+/// parameters, `external` wheelset (0 leading) supplied from outside, if any.
+pub fn vehicle_config(file: &ScenarioFile, external: Option<usize>) -> VehicleConfig {
+    let mut c = TrainType::His.config_with_his(HisSource::Numerical, file.his);
+    if let Some(j) = external {
+        c.primary[j] = PrimaryVertical::SpringHis(HisSource::External);
+    }
+    c
+}
+
+/// A fresh scenario run for `vehicle`.
+pub fn scenario_run(
+    file: &ScenarioFile,
+    scenario: Scenario,
+    vehicle: &Vehicle,
+) -> anyhow::Result<ScenarioRun> {
+    Ok(match scenario {
+        Scenario::Ride => {
+            ScenarioRun::Ride(Box::new(RideRun::new(&file.vehicle, vehicle, &file.ride)?))
+        }
+        Scenario::Crosswind => ScenarioRun::Crosswind(Box::new(CrosswindRun::new(
+            &file.vehicle,
+            &file.wind,
+            &file.crosswind,
+        )?)),
+    })
+}
+
+/// The extremes the physical wheelset reached in the prediction, per side, with the
+/// simulated time of each.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Extremes {
+    /// Largest |stroke| (m) and when.
+    pub stroke_m: [(f64, f64); 2],
+    /// Largest |stroke rate| (m/s) and when.
+    pub velocity_m_s: [(f64, f64); 2],
+    /// Largest |stroke acceleration| (m/s^2, by differences) and when.
+    pub acceleration_m_s2: [(f64, f64); 2],
+    /// Largest |HIS force| (N) and when.
+    pub force_n: [(f64, f64); 2],
+}
+
+fn keep(slot: &mut (f64, f64), value: f64, t_s: f64) {
+    if value.abs() > slot.0 {
+        *slot = (value.abs(), t_s);
+    }
+}
+
+/// Runs the prediction; `progress` gets the fraction done.
+pub fn predict(
+    file: &ScenarioFile,
+    scenario: Scenario,
+    wheelset: usize,
+    progress: &mut dyn FnMut(f64),
+) -> anyhow::Result<(RunOutcome, Extremes)> {
+    let mut vehicle = Vehicle::new(&file.vehicle, &vehicle_config(file, None))?;
+    let mut run = scenario_run(file, scenario, &vehicle)?;
+    let steps = run.steps().max(1);
+    let mut ext = Extremes::default();
+    let mut previous_v: Option<[f64; 2]> = None;
+    let mut k = 0usize;
+    loop {
+        let t = match run.step_vehicle(&mut vehicle) {
+            Step::Stepped(s) => s.t_s,
+            Step::Done => break,
+            Step::Rejected { t_s } => {
+                anyhow::bail!("the vehicle model refused its input at t = {t_s} s")
+            }
+        };
+        let s = vehicle.primary_strokes(wheelset);
+        let f = vehicle.his_forces(wheelset);
+        let v = [s.v_l_m_s, s.v_r_m_s];
+        for i in 0..2 {
+            keep(&mut ext.stroke_m[i], [s.z_l_m, s.z_r_m][i], t);
+            keep(&mut ext.velocity_m_s[i], v[i], t);
+            keep(&mut ext.force_n[i], f[i], t);
+            if let Some(p) = previous_v {
+                keep(
+                    &mut ext.acceleration_m_s2[i],
+                    (v[i] - p[i]) / file_step_s(file, scenario),
+                    t,
+                );
+            }
+        }
+        previous_v = Some(v);
+        k += 1;
+        if k.is_multiple_of(10_000) {
+            progress(k as f64 / steps as f64);
+        }
+    }
+    progress(1.0);
+    Ok((run.finish()?, ext))
+}
+
+/// The model step of `scenario` in `file` (s).
+pub fn file_step_s(file: &ScenarioFile, scenario: Scenario) -> f64 {
+    match scenario {
+        Scenario::Ride => file.ride.step_s,
+        Scenario::Crosswind => file.crosswind.step_s,
+    }
+}
+
+/// Checks the prediction's extremes, mapped to the rig, against the envelope and
+/// the force limit; the error names the side, the quantity, the need, the limit
+/// and when in the scenario it happens.
+pub fn check_envelope(ext: &Extremes, hil: &HilSection, limits: &Limits) -> Result<(), String> {
+    let m = &hil.mapping;
+    for (i, (side, l)) in [("left", &limits.left), ("right", &limits.right)]
+        .into_iter()
+        .enumerate()
+    {
+        // The start position plus the largest excursion either way.
+        let (z, tz) = ext.stroke_m[i];
+        let reach = m.stroke_offset_m.abs() + m.stroke_scale.abs() * z;
+        let (v, tv) = ext.velocity_m_s[i];
+        let (a, ta) = ext.acceleration_m_s2[i];
+        let (f, tf) = ext.force_n[i];
+        let load = (f / m.force_scale).abs() + m.force_offset_n.abs();
+        let checks = [
+            ("stroke_m", reach, l.stroke_m, "m", tz),
+            (
+                "velocity_m_s",
+                m.stroke_scale.abs() * v,
+                l.velocity_m_s,
+                "m/s",
+                tv,
+            ),
+            (
+                "acceleration_m_s2",
+                m.stroke_scale.abs() * a,
+                l.acceleration_m_s2,
+                "m/s^2",
+                ta,
+            ),
+            ("force_n", load, l.force_n, "N", tf),
+        ];
+        for (key, need, limit, unit, t) in checks {
+            if need > limit {
+                return Err(format!(
+                    "the scenario needs {need:.4} {unit} on the {side} actuator at t = {t:.2} s \
+                     (the all-numerical prediction, through [hil.mapping]) but safety.{side}.{key} = {limit}: \
+                     shorten or soften the scenario, change the mapping, or raise the limit (nothing moved)"
+                ));
+            }
+        }
+    }
+    Ok(())
+}

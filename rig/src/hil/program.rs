@@ -1,0 +1,249 @@
+//! The co-simulation as a test program of the real-time loop: each cycle the
+//! physical wheelset's measured forces go into the vehicle model, the model takes
+//! its step, and its new left/right strokes, delay-compensated and mapped to rig
+//! units, are the request the safety layer sends. Before the scenario starts, the
+//! actuators approach the start position from where they were armed.
+
+use std::fmt::Write as _;
+
+use hisrig_drivers::device::Measurements;
+use hisrig_model::compensation::Compensator;
+use hisrig_model::scenario::{CrosswindRun, RideRun, Signals, Step};
+use hisrig_model::vehicle::Vehicle;
+use hisrig_safety::AbortReason;
+
+use super::config::{HilSection, Mapping};
+use super::quality::Quality;
+use crate::record::{EventKind, FixedText, HilSample, Sample};
+use crate::sim::RunOutcome;
+use crate::sweep::task::{ProgramStep, TestProgram};
+
+/// The scenario the model runs.
+pub enum ScenarioRun {
+    /// Ride comfort.
+    Ride(Box<RideRun>),
+    /// Crosswind gust.
+    Crosswind(Box<CrosswindRun>),
+}
+
+impl ScenarioRun {
+    /// Takes the next step of `vehicle`.
+    pub fn step_vehicle(&mut self, vehicle: &mut Vehicle) -> Step {
+        match self {
+            ScenarioRun::Ride(r) => r.step(vehicle),
+            ScenarioRun::Crosswind(r) => r.step(vehicle),
+        }
+    }
+
+    /// Steps in the whole run.
+    pub fn steps(&self) -> usize {
+        match self {
+            ScenarioRun::Ride(r) => r.steps(),
+            ScenarioRun::Crosswind(r) => r.steps(),
+        }
+    }
+}
+
+impl ScenarioRun {
+    /// The indices of the steps taken.
+    pub fn finish(self) -> anyhow::Result<RunOutcome> {
+        Ok(match self {
+            ScenarioRun::Ride(r) => RunOutcome::Ride(Box::new(r.finish()?)),
+            ScenarioRun::Crosswind(r) => RunOutcome::Crosswind(Box::new(r.finish())),
+        })
+    }
+}
+
+/// The hardware-in-the-loop program. Everything is allocated in [`HilProgram::new`].
+pub struct HilProgram {
+    vehicle: Vehicle,
+    scenario: ScenarioRun,
+    wheelset: usize,
+    mapping: Mapping,
+    compensators: [Compensator; 2],
+    approach_ticks: u64,
+    approach_from_m: [f64; 2],
+    /// The strokes the model wants now (its last step's result) and their rates.
+    desired_m: [f64; 2],
+    desired_velocity_m_s: [f64; 2],
+    /// Last valid measured rig position and force per side.
+    last_position_m: [f64; 2],
+    last_force_n: [f64; 2],
+    quality: Quality,
+    energy_warn_ratio: f64,
+    energy_stop_ratio: f64,
+    energy_min_j: f64,
+    warned: bool,
+    note: Option<(EventKind, FixedText)>,
+    record: HilSample,
+    signals: Signals,
+}
+
+impl HilProgram {
+    /// The program for `vehicle` (its `wheelset` external) running `scenario`, with
+    /// the `[hil]` settings and one compensator per actuator, at loop rate `rate_hz`.
+    pub fn new(
+        vehicle: Vehicle,
+        scenario: ScenarioRun,
+        hil: &HilSection,
+        compensators: [Compensator; 2],
+        rate_hz: f64,
+    ) -> HilProgram {
+        let wheelset = hil.wheelset_index();
+        let rest = vehicle.primary_strokes(wheelset);
+        HilProgram {
+            vehicle,
+            scenario,
+            wheelset,
+            mapping: hil.mapping,
+            compensators,
+            approach_ticks: (hil.approach_s * rate_hz).round().max(1.0) as u64,
+            approach_from_m: [0.0; 2],
+            desired_m: [rest.z_l_m, rest.z_r_m],
+            desired_velocity_m_s: [rest.v_l_m_s, rest.v_r_m_s],
+            last_position_m: [f64::NAN; 2],
+            last_force_n: [f64::NAN; 2],
+            quality: Quality::default(),
+            energy_warn_ratio: hil.energy_warn_ratio,
+            energy_stop_ratio: hil.energy_stop_ratio,
+            energy_min_j: hil.energy_min_dissipated_j,
+            warned: false,
+            note: None,
+            record: HilSample::UNKNOWN,
+            signals: Signals::NAN,
+        }
+    }
+
+    /// Program time the whole run takes: the approach and the scenario (s).
+    pub fn duration_s(&self, rate_hz: f64) -> f64 {
+        (self.approach_ticks as f64 + self.scenario.steps() as f64) / rate_hz
+    }
+
+    /// Tracking and energy over the scenario so far.
+    pub fn quality(&self) -> &Quality {
+        &self.quality
+    }
+
+    /// The model's indices over the steps it took in the loop.
+    pub fn finish(self) -> anyhow::Result<RunOutcome> {
+        self.scenario.finish()
+    }
+
+    fn start_position_m(&self) -> f64 {
+        self.mapping.rig_position_m(0.0)
+    }
+
+    fn abort(reason: AbortReason, value: f64, limit: f64) -> ProgramStep {
+        ProgramStep::Abort {
+            reason,
+            value,
+            limit,
+        }
+    }
+}
+
+impl TestProgram for HilProgram {
+    fn step(&mut self, tick: u64, _now_s: f64, m: &Measurements) -> ProgramStep {
+        for i in 0..2 {
+            if let Some(fb) = m.feedback[i] {
+                if let (Some(p), Some(f)) = (fb.value.position_m, fb.value.force_n) {
+                    self.last_position_m[i] = p;
+                    self.last_force_n[i] = f;
+                }
+            }
+        }
+        self.record = HilSample::UNKNOWN;
+        if tick < self.approach_ticks {
+            if tick == 0 {
+                self.approach_from_m =
+                    self.last_position_m
+                        .map(|p| if p.is_finite() { p } else { 0.0 });
+            }
+            // A cosine blend: zero velocity at both ends.
+            let s = tick as f64 / self.approach_ticks as f64;
+            let w = 0.5 - 0.5 * (std::f64::consts::PI * s).cos();
+            let target = self.start_position_m();
+            return ProgramStep::Request(
+                self.approach_from_m.map(|from| from + w * (target - from)),
+            );
+        }
+        let measured_m = self.last_position_m.map(|p| self.mapping.model_stroke_m(p));
+        let forces_n = self.last_force_n.map(|f| self.mapping.model_force_n(f));
+        self.quality.observe(self.desired_m, measured_m, forces_n);
+        if !self
+            .vehicle
+            .set_external_his_forces(self.wheelset, forces_n)
+        {
+            return Self::abort(AbortReason::ModelFailed, self.signals.t_s, f64::NAN);
+        }
+        let signals = match self.scenario.step_vehicle(&mut self.vehicle) {
+            Step::Stepped(s) => s,
+            Step::Done => return ProgramStep::Finished,
+            Step::Rejected { t_s } => return Self::abort(AbortReason::ModelFailed, t_s, f64::NAN),
+        };
+        self.signals = signals;
+        let desired_now = self.desired_m;
+        let s = self.vehicle.primary_strokes(self.wheelset);
+        self.desired_m = [s.z_l_m, s.z_r_m];
+        self.desired_velocity_m_s = [s.v_l_m_s, s.v_r_m_s];
+        let mut command_m = [0.0; 2];
+        for (i, c) in self.compensators.iter_mut().enumerate() {
+            command_m[i] = c.step(
+                self.desired_m[i],
+                self.desired_velocity_m_s[i],
+                measured_m[i],
+            );
+        }
+        let est = self.compensators.each_ref().map(|c| c.estimate());
+        self.record = HilSample {
+            model_t_s: signals.t_s,
+            desired_m: desired_now,
+            desired_velocity_m_s: self.desired_velocity_m_s,
+            measured_m,
+            command_m,
+            model_force_n: forces_n,
+            tracking_error_m: [
+                desired_now[0] - measured_m[0],
+                desired_now[1] - measured_m[1],
+            ],
+            estimated_delay_s: est.map(|e| e.delay_s),
+            amplitude: est.map(|e| e.amplitude),
+            energy_added_j: self.quality.energy_added_j(),
+            energy_dissipated_j: self.quality.energy_absorbed_j(),
+            roll_rad: signals.roll_rad,
+            ay_centre_mps2: signals.ay_centre_mps2,
+            az_centre_mps2: signals.az_centre_mps2,
+            wind_mps: signals.wind_mps,
+            ui: signals.ui,
+        };
+        // The energy indicator, judged once the prototype has absorbed enough.
+        let absorbed = self.quality.energy_absorbed_j();
+        if absorbed >= self.energy_min_j && absorbed > 0.0 {
+            let ratio = self.quality.energy_added_j() / absorbed;
+            if ratio > self.energy_stop_ratio {
+                return Self::abort(AbortReason::EnergyAdded, ratio, self.energy_stop_ratio);
+            }
+            if ratio > self.energy_warn_ratio && !self.warned {
+                self.warned = true;
+                let mut text = FixedText::default();
+                let _ = write!(
+                    text,
+                    "the loop is adding energy: {:.3} of what the prototype absorbed (warn at {}, stop at {}) at t = {:.2} s",
+                    ratio, self.energy_warn_ratio, self.energy_stop_ratio, signals.t_s
+                );
+                self.note = Some((EventKind::Warning, text));
+            }
+        }
+        ProgramStep::Request(command_m.map(|c| self.mapping.rig_position_m(c)))
+    }
+
+    fn fill(&self, sample: &mut Sample, running: bool) {
+        if running {
+            sample.hil = self.record;
+        }
+    }
+
+    fn take_note(&mut self) -> Option<(EventKind, FixedText)> {
+        self.note.take()
+    }
+}
