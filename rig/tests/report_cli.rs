@@ -105,7 +105,10 @@ fn measured_stiffness_is_the_model_seen_through_the_load_cell() {
         assert!(rel < 0.03, "|K*| off by {:.1} %: {row:?}", rel * 100.0);
         let angle = |k: (f64, f64)| k.1.atan2(k.0).to_degrees();
         let d = angle(measured) - (angle(model) - cell_lag_deg);
-        assert!(d.abs() < 0.7, "loss angle off by {d:.2} deg: {row:?}");
+        // 1 deg is 0.7 ms at 4 Hz: the feedback time stamps jitter by about that
+        // on a loaded two-core machine (0.70 deg seen at 4 Hz heave under a parallel
+        // build); a wrong model or a missing load-cell lag is several degrees.
+        assert!(d.abs() < 1.0, "loss angle off by {d:.2} deg: {row:?}");
     }
 }
 
