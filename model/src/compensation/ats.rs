@@ -26,6 +26,12 @@ pub(crate) struct Ats {
     dt_s: f64,
     initial: Estimate,
     estimate: Estimate,
+    /// The coefficients the command uses: they follow `estimate` with a time
+    /// constant of one update interval, so an update never steps the command (a
+    /// step of c2 times the acceleration was 1 mm at once in a ride).
+    applied: Estimate,
+    /// Fraction of the way `applied` moves towards `estimate` per cycle.
+    follow: f64,
     amplitude_range: [f64; 2],
     max_delay_s: f64,
     min_rms_m: f64,
@@ -47,15 +53,19 @@ impl Ats {
             .round()
             .max(1.0) as usize;
         let settle_cycles = (SETTLE_S / dt_s).round() as usize;
+        // The second-order term of a pure delay, the fit's own prior: the first
+        // update then changes it little.
         let initial = Estimate {
             delay_s: settings.delay_s,
             amplitude: 1.0,
-            second_order_s2: 0.0,
+            second_order_s2: 0.5 * settings.delay_s * settings.delay_s,
         };
         Ats {
             dt_s,
             initial,
             estimate: initial,
+            applied: initial,
+            follow: 1.0 / block_len as f64,
             amplitude_range: settings.ats_amplitude_range,
             max_delay_s: settings.ats_max_delay_s,
             min_rms_m: settings.ats_min_rms_m,
@@ -73,7 +83,12 @@ impl Ats {
     /// NaN if either is not finite.
     pub(crate) fn command(&mut self, desired_m: f64, desired_velocity_m_s: f64) -> f64 {
         let acceleration_m_s2 = self.desired_acceleration(desired_velocity_m_s);
-        let e = &self.estimate;
+        let (t, k) = (self.estimate, self.follow);
+        let a = &mut self.applied;
+        a.amplitude += k * (t.amplitude - a.amplitude);
+        a.delay_s += k * (t.delay_s - a.delay_s);
+        a.second_order_s2 += k * (t.second_order_s2 - a.second_order_s2);
+        let e = &self.applied;
         e.amplitude
             * (desired_m + e.delay_s * desired_velocity_m_s + e.second_order_s2 * acceleration_m_s2)
     }
@@ -162,6 +177,7 @@ impl Ats {
     /// Back to the initial estimate, with no history.
     pub(crate) fn reset(&mut self) {
         self.estimate = self.initial;
+        self.applied = self.initial;
         self.velocities = 0;
         self.restart_identification();
     }

@@ -24,6 +24,18 @@ pub struct HilSection {
     /// The ratios are judged only once the prototype has dissipated this much (J):
     /// before that they compare noise with noise. [0, 1e6].
     pub energy_min_dissipated_j: f64,
+    /// Crossover of the force split (Hz): below it the model gets the prototype's
+    /// measured force, above it the numerical HIS driven by the model's own
+    /// strokes (model force = twin + low-pass(measured - twin), 2nd-order
+    /// Butterworth). 0: the measured force alone. 0 or [0.5, 50].
+    pub force_split_hz: f64,
+    /// Band of the delay compensation (Hz): the compensator works on the desired
+    /// and measured strokes low-passed here (2nd-order Butterworth), and the rest
+    /// of the desired stroke is sent as it is. The ride's strokes reach 28 Hz and
+    /// have an acceleration kink at every track sample (3 ms apart at 300 km/h);
+    /// extrapolating those 11 ms ahead asked for ten times the stroke
+    /// acceleration. 0: compensate the whole band. 0 or [1, 100].
+    pub compensation_band_hz: f64,
     /// Model to rig units.
     pub mapping: Mapping,
     /// The delay compensator (both actuators).
@@ -38,6 +50,8 @@ impl Default for HilSection {
             energy_warn_ratio: 0.2,
             energy_stop_ratio: 2.0,
             energy_min_dissipated_j: 1.0,
+            force_split_hz: 5.0,
+            compensation_band_hz: 25.0,
             mapping: Mapping::default(),
             compensation: CompensationSettings::default(),
         }
@@ -148,6 +162,20 @@ impl HilSection {
                 "hil.energy_min_dissipated_j",
                 self.energy_min_dissipated_j,
                 "must be in [0, 1e6] J",
+            ));
+        }
+        if !(self.force_split_hz == 0.0 || within(self.force_split_hz, 0.5, 50.0)) {
+            return Err(bad(
+                "hil.force_split_hz",
+                self.force_split_hz,
+                "must be 0 (measured force only) or in [0.5, 50] Hz",
+            ));
+        }
+        if !(self.compensation_band_hz == 0.0 || within(self.compensation_band_hz, 1.0, 100.0)) {
+            return Err(bad(
+                "hil.compensation_band_hz",
+                self.compensation_band_hz,
+                "must be 0 (the whole band) or in [1, 100] Hz",
             ));
         }
         let m = &self.mapping;

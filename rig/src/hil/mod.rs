@@ -215,7 +215,8 @@ pub fn command(args: &HilCliArgs) -> Result<(), CliError> {
     let comp = || {
         Compensator::new(&cfg.hil.compensation, dt).map_err(|e| CliError::Usage(format!("hil.{e}")))
     };
-    let program = HilProgram::new(vehicle, run, &cfg.hil, [comp()?, comp()?], rate_hz);
+    let program = HilProgram::new(vehicle, run, &cfg.hil, [comp()?, comp()?], rate_hz)
+        .map_err(CliError::Failed)?;
     let total_s = program.duration_s(rate_hz);
 
     // The motion is the experiment: a command the envelope would shape stops the run.

@@ -8,8 +8,10 @@ use std::fmt::Write as _;
 
 use hisrig_drivers::device::Measurements;
 use hisrig_model::compensation::Compensator;
+use hisrig_model::his::HisModel;
 use hisrig_model::scenario::{CrosswindRun, RideRun, Signals, Step};
 use hisrig_model::vehicle::Vehicle;
+use hisrig_model::wind::LowPass2;
 use hisrig_safety::AbortReason;
 
 use super::config::{HilSection, Mapping};
@@ -70,6 +72,16 @@ pub struct HilProgram {
     last_position_m: [f64; 2],
     last_force_n: [f64; 2],
     quality: Quality,
+    /// The numerical twin of the prototype, driven by the model's own strokes, and
+    /// the low-pass of the measured-minus-twin force per side (none: the measured
+    /// force alone).
+    twin: HisModel,
+    split: Option<[LowPass2; 2]>,
+    /// The compensation band's low-passes of the desired strokes, their rates
+    /// (the filter is linear: the low-passed rate is the rate of the low-passed
+    /// stroke) and the measured strokes.
+    band: Option<[[LowPass2; 2]; 3]>,
+    dt_s: f64,
     energy_warn_ratio: f64,
     energy_stop_ratio: f64,
     energy_min_j: f64,
@@ -88,10 +100,27 @@ impl HilProgram {
         hil: &HilSection,
         compensators: [Compensator; 2],
         rate_hz: f64,
-    ) -> HilProgram {
+    ) -> anyhow::Result<HilProgram> {
         let wheelset = hil.wheelset_index();
         let rest = vehicle.primary_strokes(wheelset);
-        HilProgram {
+        let twin = HisModel::new(&vehicle.config().his)?;
+        let split = if hil.force_split_hz > 0.0 {
+            let lp = LowPass2::new(hil.force_split_hz, rate_hz)?;
+            Some([lp, lp])
+        } else {
+            None
+        };
+        let band = if hil.compensation_band_hz > 0.0 {
+            let lp = LowPass2::new(hil.compensation_band_hz, rate_hz)?;
+            Some([[lp; 2]; 3])
+        } else {
+            None
+        };
+        Ok(HilProgram {
+            twin,
+            split,
+            band,
+            dt_s: 1.0 / rate_hz,
             vehicle,
             scenario,
             wheelset,
@@ -111,7 +140,7 @@ impl HilProgram {
             note: None,
             record: HilSample::UNKNOWN,
             signals: Signals::NAN,
-        }
+        })
     }
 
     /// Program time the whole run takes: the approach and the scenario (s).
@@ -168,8 +197,26 @@ impl TestProgram for HilProgram {
             );
         }
         let measured_m = self.last_position_m.map(|p| self.mapping.model_stroke_m(p));
-        let forces_n = self.last_force_n.map(|f| self.mapping.model_force_n(f));
-        self.quality.observe(self.desired_m, measured_m, forces_n);
+        let measured_n = self.last_force_n.map(|f| self.mapping.model_force_n(f));
+        self.quality.observe(self.desired_m, measured_m, measured_n);
+        // The twin's forces at the model's present strokes; the model gets the
+        // prototype's below the crossover and the twin's above, so the stiff fast
+        // part of the HIS never closes the loop through the actuator's lag.
+        let out = self.twin.last_output();
+        let twin_n = [out.f_l_n, out.f_r_n];
+        let forces_n = match &mut self.split {
+            Some(lp) => {
+                let mut f = [0.0; 2];
+                for i in 0..2 {
+                    if tick == self.approach_ticks {
+                        lp[i].reset(measured_n[i] - twin_n[i]);
+                    }
+                    f[i] = twin_n[i] + lp[i].step(measured_n[i] - twin_n[i]);
+                }
+                f
+            }
+            None => measured_n,
+        };
         if !self
             .vehicle
             .set_external_his_forces(self.wheelset, forces_n)
@@ -184,15 +231,32 @@ impl TestProgram for HilProgram {
         self.signals = signals;
         let desired_now = self.desired_m;
         let s = self.vehicle.primary_strokes(self.wheelset);
+        // As the vehicle steps its own numerical units: once, with the final strokes.
+        self.twin.step(s, self.dt_s);
         self.desired_m = [s.z_l_m, s.z_r_m];
         self.desired_velocity_m_s = [s.v_l_m_s, s.v_r_m_s];
         let mut command_m = [0.0; 2];
+        let start = tick == self.approach_ticks;
         for (i, c) in self.compensators.iter_mut().enumerate() {
-            command_m[i] = c.step(
+            let (d, v, m) = (
                 self.desired_m[i],
                 self.desired_velocity_m_s[i],
                 measured_m[i],
             );
+            command_m[i] = match &mut self.band {
+                // The compensator's correction on the band only: below it the
+                // command leads as the compensator says, above it is the wish.
+                Some([lp_d, lp_v, lp_m]) => {
+                    if start {
+                        lp_d[i].reset(d);
+                        lp_v[i].reset(v);
+                        lp_m[i].reset(m);
+                    }
+                    let dl = lp_d[i].step(d);
+                    d + c.step(dl, lp_v[i].step(v), lp_m[i].step(m)) - dl
+                }
+                None => c.step(d, v, m),
+            };
         }
         let est = self.compensators.each_ref().map(|c| c.estimate());
         self.record = HilSample {
@@ -202,6 +266,7 @@ impl TestProgram for HilProgram {
             measured_m,
             command_m,
             model_force_n: forces_n,
+            twin_force_n: twin_n,
             tracking_error_m: [
                 desired_now[0] - measured_m[0],
                 desired_now[1] - measured_m[1],

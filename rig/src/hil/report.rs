@@ -228,11 +228,12 @@ pub fn write(mcap: &Path, log: &RunLog, out: &Path) -> anyhow::Result<HilReport>
             "compensator_delay_s".into(),
             finite(0.5 * (last.estimated_delay_s[0] + last.estimated_delay_s[1])),
         );
-        obj.insert("energy_added_j".into(), finite(q.energy_added_j()));
-        obj.insert("energy_absorbed_j".into(), finite(q.energy_absorbed_j()));
+        // The loop's own indicator (measured forces), as recorded.
+        obj.insert("energy_added_j".into(), finite(last.energy_added_j));
+        obj.insert("energy_absorbed_j".into(), finite(last.energy_dissipated_j));
         obj.insert(
             "energy_added_ratio".into(),
-            finite(q.energy_added_j() / q.energy_absorbed_j()),
+            finite(last.energy_added_j / last.energy_dissipated_j),
         );
         obj.insert(
             "hil".into(),

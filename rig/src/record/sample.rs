@@ -96,9 +96,12 @@ pub struct HilSample {
     pub measured_m: [f64; 2],
     /// The compensated commands in model units, m (before the mapping to the rig).
     pub command_m: [f64; 2],
-    /// Forces handed to the model for the physical wheelset (measured, through the
-    /// mapping), N.
+    /// Forces handed to the model for the physical wheelset (the measured force
+    /// through the mapping, split with the twin's above `hil.force_split_hz`), N.
     pub model_force_n: [f64; 2],
+    /// Forces of the numerical twin of the prototype (the HIS model on the model's
+    /// own strokes), N.
+    pub twin_force_n: [f64; 2],
     /// desired - measured, m.
     pub tracking_error_m: [f64; 2],
     /// The compensators' delay estimates, s.
@@ -130,6 +133,7 @@ impl HilSample {
         measured_m: [f64::NAN; 2],
         command_m: [f64::NAN; 2],
         model_force_n: [f64::NAN; 2],
+        twin_force_n: [f64::NAN; 2],
         tracking_error_m: [f64::NAN; 2],
         estimated_delay_s: [f64::NAN; 2],
         amplitude: [f64::NAN; 2],

@@ -183,6 +183,8 @@ pub const HIL: Topic = Topic {
         f("command_right_m", N, "compensated command in model units, right, m"),
         f("model_force_left_n", N, "force handed to the model, left, N"),
         f("model_force_right_n", N, "force handed to the model, right, N"),
+        f("twin_force_left_n", N, "force of the numerical twin (HIS model on the desired strokes), left, N"),
+        f("twin_force_right_n", N, "force of the numerical twin, right, N"),
         f("tracking_error_left_m", N, "desired - measured, left, m"),
         f("tracking_error_right_m", N, "desired - measured, right, m"),
         f("estimated_delay_left_s", N, "compensator's delay estimate, left, s"),
@@ -540,6 +542,10 @@ struct HilMsg {
     #[serde(skip_serializing_if = "not_finite")]
     model_force_right_n: f64,
     #[serde(skip_serializing_if = "not_finite")]
+    twin_force_left_n: f64,
+    #[serde(skip_serializing_if = "not_finite")]
+    twin_force_right_n: f64,
+    #[serde(skip_serializing_if = "not_finite")]
     tracking_error_left_m: f64,
     #[serde(skip_serializing_if = "not_finite")]
     tracking_error_right_m: f64,
@@ -588,6 +594,8 @@ pub fn hil_json(s: &Sample, out: &mut Vec<u8>) {
             command_right_m: h.command_m[1],
             model_force_left_n: h.model_force_n[0],
             model_force_right_n: h.model_force_n[1],
+            twin_force_left_n: h.twin_force_n[0],
+            twin_force_right_n: h.twin_force_n[1],
             tracking_error_left_m: h.tracking_error_m[0],
             tracking_error_right_m: h.tracking_error_m[1],
             estimated_delay_left_s: h.estimated_delay_s[0],
@@ -793,6 +801,7 @@ mod tests {
                 measured_m: [1e-3; 2],
                 command_m: [1e-3; 2],
                 model_force_n: [1e3; 2],
+                twin_force_n: [1e3; 2],
                 tracking_error_m: [1e-6; 2],
                 estimated_delay_s: [0.011; 2],
                 amplitude: [1.0; 2],

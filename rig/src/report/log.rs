@@ -168,6 +168,10 @@ struct HilMsg {
     #[serde(default = "nan")]
     model_force_right_n: f64,
     #[serde(default = "nan")]
+    twin_force_left_n: f64,
+    #[serde(default = "nan")]
+    twin_force_right_n: f64,
+    #[serde(default = "nan")]
     tracking_error_left_m: f64,
     #[serde(default = "nan")]
     tracking_error_right_m: f64,
@@ -338,6 +342,7 @@ impl RunLog {
                 h.measured_m = [m.measured_left_m, m.measured_right_m];
                 h.command_m = [m.command_left_m, m.command_right_m];
                 h.model_force_n = [m.model_force_left_n, m.model_force_right_n];
+                h.twin_force_n = [m.twin_force_left_n, m.twin_force_right_n];
                 h.tracking_error_m = [m.tracking_error_left_m, m.tracking_error_right_m];
                 h.estimated_delay_s = [m.estimated_delay_left_s, m.estimated_delay_right_s];
                 h.amplitude = [m.amplitude_left, m.amplitude_right];
