@@ -521,3 +521,131 @@ fn the_sweep_runs_over_can_against_simdev_and_reports() {
     }
     panic!("three sweeps over CAN faulted; the last:\n{last}");
 }
+
+/// Whether a faulted run's output shows the guest stalling rather than a fault of
+/// the run itself: a staleness fault (feedback, status or pressures older than
+/// their timeout) or a loop wake-up more than 90 ms late.
+fn guest_stalled(output: &str) -> bool {
+    let late_wake_up = output
+        .lines()
+        .find(|l| l.starts_with("wake-up latency"))
+        .and_then(|l| l.split("max ").nth(1))
+        .and_then(|m| m.split_whitespace().next())
+        .and_then(|us| us.parse::<f64>().ok())
+        .is_some_and(|us| us > 90_000.0);
+    late_wake_up || output.contains(" ms old (limit ")
+}
+
+fn json_number(v: &serde_json::Value, path: &str) -> f64 {
+    v.pointer(path)
+        .and_then(|x| x.as_f64())
+        .unwrap_or_else(|| panic!("{path} missing in {v}"))
+}
+
+/// `hisrig hil crosswind --device can:IFACE` against `hisrig simdev` as another
+/// process: the vehicle model in the real-time loop, one wheelset's HIS on the
+/// simulated device over the real CAN path, reproducing the all-numerical
+/// prediction. Behaviour, not timing: the guest runs the loop at 500 Hz with the
+/// sweep test's wide watchdogs, and the device sends feedback at the loop's rate
+/// (at its default 1 kHz the guest could not keep the device's process fed: its
+/// feedback arrived 30-100 ms late and the runs faulted on stale feedback or
+/// status). The scenario runs 12 s: past the gust's peak at 10 s, and (as in
+/// rig/tests/hil_cli.rs) not 11 s, whose safe stop from the strokes held by the
+/// mean wind reaches the 40 kN force limit and faults (natively too).
+#[test]
+#[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
+fn the_hil_crosswind_runs_over_can_against_simdev() {
+    let _bus = bus();
+    let dir = std::env::temp_dir().join(format!("hisrig-vcan-hil-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let device = format!("can:{}", iface());
+    // The crosswind gust needs 16.4 mm of stroke (the front wheelset's right side).
+    let rig_text = format!(
+        "[rig]\nrate_hz = 500.0\ndevice = \"{device}\"\n\
+         [safety]\nfeedback_timeout_s = 0.1\n\
+         [safety.left]\nstroke_m = 0.025\n[safety.right]\nstroke_m = 0.025\n\
+         {WIDE_WATCHDOGS}feedback_rate_hz = 500.0\n"
+    );
+    let rig = dir.join("rig.toml");
+    std::fs::write(&rig, &rig_text).unwrap();
+    // The model steps once per loop cycle: 2 ms for the 500 Hz loop.
+    let scenario = dir.join("crosswind.toml");
+    std::fs::write(
+        &scenario,
+        "[crosswind]\nstep_s = 0.002\nhistory_interval_s = 0.01\n",
+    )
+    .unwrap();
+    let mut last = String::new();
+    for attempt in 1..=3 {
+        // The device gets the rig config's [simdev] and [his] (it ignores the rest).
+        let _sim = Simdev::start(Some(&rig_text));
+        {
+            let mut dev = controller();
+            wait_until(&mut dev, None, 20.0, |m| m.status.is_some())
+                .expect("the simulated device reports its status after start");
+        }
+        let out = dir.join(format!("run{attempt}"));
+        let started = std::time::Instant::now();
+        let o = Command::new(hisrig_bin())
+            .args(["hil", "crosswind", "--config"])
+            .arg(&rig)
+            .arg("--vehicle")
+            .arg(&scenario)
+            .args(["--device", &device, "--duration-s", "12", "--out"])
+            .arg(&out)
+            .output()
+            .expect("hisrig hil runs");
+        let took_s = started.elapsed().as_secs_f64();
+        last = format!(
+            "{}\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        eprintln!(
+            "attempt {attempt}: hisrig hil took {took_s:.1} s, exit {:?}",
+            o.status.code()
+        );
+        // A fault (4) when the guest stalls beyond the timeouts is the safety layer
+        // doing its job; try again. Any other fault, or anything else, must not be.
+        if o.status.code() == Some(4) && guest_stalled(&last) {
+            eprintln!("attempt {attempt} hit a guest stall:\n{last}");
+            continue;
+        }
+        assert!(o.status.success(), "{last}");
+        assert!(last.contains("run: Completed"), "{last}");
+        assert!(last.contains("(0 dropped)"), "{last}");
+        let read = |name: &str| -> serde_json::Value {
+            let text = std::fs::read_to_string(out.join(name))
+                .unwrap_or_else(|e| panic!("{name}: {e}\n{last}"));
+            serde_json::from_str(&text).unwrap_or_else(|e| panic!("{name}: {e}"))
+        };
+        let hil = read("indices.json");
+        let prediction = read("prediction.json");
+        for key in ["/ui_max", "/roll_max_deg"] {
+            let (h, p) = (json_number(&hil, key), json_number(&prediction, key));
+            println!(
+                "{key}: HIL {h:.4}, prediction {p:.4} ({:+.2} %)",
+                (h / p - 1.0) * 100.0
+            );
+            assert!(
+                (h / p - 1.0).abs() < 0.05,
+                "{key}: HIL {h} against the prediction's {p}\n{last}"
+            );
+        }
+        let tracking = json_number(&hil, "/tracking_rms_error_ratio");
+        println!("tracking RMS error ratio {tracking:.4}; hisrig hil took {took_s:.1} s");
+        assert!(
+            tracking < 0.1,
+            "tracking RMS error ratio {tracking}\n{last}"
+        );
+        assert_eq!(
+            hil.pointer("/hil/device").and_then(|d| d.as_str()),
+            Some(device.as_str()),
+            "{hil}"
+        );
+        assert!(out.join("run.mcap").is_file(), "run.mcap missing");
+        let _ = std::fs::remove_dir_all(&dir);
+        return;
+    }
+    panic!("three HIL runs over CAN faulted on guest stalls; the last:\n{last}");
+}
