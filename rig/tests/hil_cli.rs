@@ -25,15 +25,14 @@ fn number(v: &serde_json::Value, path: &str) -> f64 {
         .unwrap_or_else(|| panic!("{path} missing in {v}"))
 }
 
-#[test]
-fn crosswind_in_the_loop_reproduces_the_numerical_run() {
-    let dir = tempfile::tempdir().unwrap();
-    let cfg = rig_config(dir.path());
+/// Runs `hisrig hil crosswind` for 12 s with `extra` flags into `dir/<name>N`,
+/// repeating a run the machine's stall faulted (at most twice); returns its folder.
+fn crosswind(dir: &Path, cfg: &Path, name: &str, extra: &[&str]) -> std::path::PathBuf {
     let mut attempt = 0;
-    let run = loop {
+    loop {
         attempt += 1;
-        let out = dir.path().join(format!("run{attempt}"));
-        let o = hisrig(&[
+        let out = dir.join(format!("{name}{attempt}"));
+        let mut args = vec![
             "hil",
             "crosswind",
             "--config",
@@ -42,7 +41,9 @@ fn crosswind_in_the_loop_reproduces_the_numerical_run() {
             "12",
             "--out",
             out.to_str().unwrap(),
-        ]);
+        ];
+        args.extend_from_slice(extra);
+        let o = hisrig(&args);
         let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
         if o.status.code() == Some(4) && attempt < 3 && machine_stalled(&stdout) {
             continue;
@@ -52,8 +53,19 @@ fn crosswind_in_the_loop_reproduces_the_numerical_run() {
             "{stdout}\n{}",
             String::from_utf8_lossy(&o.stderr)
         );
-        break out;
-    };
+        return out;
+    }
+}
+
+fn indices(run: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(run.join("indices.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn crosswind_in_the_loop_reproduces_the_numerical_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = rig_config(dir.path());
+    let run = crosswind(dir.path(), &cfg, "ats", &[]);
     let read = |name: &str| -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(run.join(name)).unwrap()).unwrap()
     };
@@ -96,6 +108,30 @@ fn crosswind_in_the_loop_reproduces_the_numerical_run() {
         serde_json::from_str(&std::fs::read_to_string(again.join("indices.json")).unwrap())
             .unwrap();
     assert_eq!(number(&re, "/ui_max"), number(&hil, "/ui_max"));
+
+    // Without compensation the actuators lag by the whole 11 ms: the indices of
+    // this quasi-static gust hardly move, but the tracking error and the energy
+    // the loop adds show it.
+    let none = indices(&crosswind(
+        dir.path(),
+        &cfg,
+        "none",
+        &["--compensation", "none"],
+    ));
+    let (t_ats, t_none) = (
+        number(&hil, "/tracking_rms_error_ratio"),
+        number(&none, "/tracking_rms_error_ratio"),
+    );
+    assert!(t_none > 5.0 * t_ats, "tracking: none {t_none}, ats {t_ats}");
+    let (e_ats, e_none) = (
+        number(&hil, "/energy_added_ratio"),
+        number(&none, "/energy_added_ratio"),
+    );
+    assert!(
+        e_none > 0.03 && e_none > e_ats + 0.03,
+        "energy: none {e_none}, ats {e_ats}"
+    );
+    assert!(number(&none, "/estimated_delay_s") > 0.009);
 }
 
 #[test]
@@ -118,6 +154,93 @@ fn a_scenario_beyond_the_envelope_is_refused_before_anything_moves() {
         "{err}"
     );
     assert!(!out.exists(), "no run folder for a refused run");
+}
+
+/// The ride in the loop: the sweep tests' tolerant timeouts, and limits for the
+/// ride (its compensated command needs about 55 m/s^2, its biggest track event
+/// about 25 kN at the prototype, whose simulated chambers may touch the
+/// cavitation floor there).
+const RIDE_CONFIG: &str = "[safety]\nfeedback_timeout_s = 0.1\npressure_min_pa = 1000.0\n\
+    [safety.left]\nstroke_m = 0.025\nacceleration_m_s2 = 100.0\nforce_n = 60000.0\n\
+    [safety.right]\nstroke_m = 0.025\nacceleration_m_s2 = 100.0\nforce_n = 60000.0\n\
+    [simdev]\nwatchdog_s = 0.5\nheartbeat_timeout_s = 2.0\n";
+
+#[test]
+fn the_ride_in_the_loop_reproduces_the_numerical_comfort() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("rig.toml");
+    std::fs::write(&cfg, RIDE_CONFIG).unwrap();
+    let run = |name: &str, extra: &[&str]| -> serde_json::Value {
+        let out = dir.path().join(name);
+        let mut args = vec![
+            "hil",
+            "ride",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--duration-s",
+            "20",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = hisrig(&args);
+        assert!(
+            o.status.success(),
+            "{name}: {}\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        indices(&out)
+    };
+    let ats = run("ats", &[]);
+    let none = run("none", &["--compensation", "none"]);
+    for (name, r) in [("ats", &ats), ("none", &none)] {
+        for key in ["nmv_mean_mps2", "roll_max_deg"] {
+            let d = number(r, &format!("/versus_numerical/{key}/difference_ratio"));
+            assert!(d.abs() < 0.03, "{name} {key}: {d}");
+        }
+    }
+    // Compensation on tracks better and adds less energy.
+    let t = |r: &serde_json::Value| number(r, "/tracking_rms_error_ratio");
+    let e = |r: &serde_json::Value| number(r, "/energy_added_ratio");
+    assert!(
+        t(&none) > 1.2 * t(&ats),
+        "tracking: none {}, ats {}",
+        t(&none),
+        t(&ats)
+    );
+    assert!(
+        e(&none) > e(&ats) + 0.1,
+        "energy: none {}, ats {}",
+        e(&none),
+        e(&ats)
+    );
+}
+
+#[test]
+fn a_ride_whose_compensated_command_is_too_fast_is_refused() {
+    // The ride's strokes need about 30 m/s^2; the compensated command about twice
+    // that, which the default limit (30) refuses before anything moves.
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = rig_config(dir.path());
+    let out = dir.path().join("run");
+    let o = hisrig(&[
+        "hil",
+        "ride",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--duration-s",
+        "20",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("compensated command) needs") && err.contains("acceleration_m_s2 = 30"),
+        "{err}"
+    );
+    assert!(!out.exists());
 }
 
 #[test]

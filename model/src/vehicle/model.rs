@@ -538,6 +538,12 @@ impl Vehicle {
         accepted
     }
 
+    /// The last output of the numerical HIS unit at `wheelset` (`None` where the
+    /// wheelset has no numerical unit, or past the fourth).
+    pub fn his_output(&self, wheelset: usize) -> Option<&crate::his::HisOutput> {
+        self.his.get(wheelset)?.as_ref().map(HisModel::last_output)
+    }
+
     /// The HIS forces [F_L, F_R] at `wheelset` that the next step will apply.
     ///
     /// # Panics

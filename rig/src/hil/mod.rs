@@ -201,7 +201,7 @@ pub fn command(args: &HilCliArgs) -> Result<(), CliError> {
     // The prediction first: its indices are the comparison, its strokes and forces
     // must fit the rig before anything moves.
     let bar = crate::sim::run::fraction_bar(format!("prediction {}", scenario.name()));
-    let (_, extremes) = prediction::predict(&file, scenario, ws, &mut |f| {
+    let (_, extremes) = prediction::predict(&file, scenario, &cfg.hil, None, &mut |f| {
         bar.set_position((f * 1000.0) as u64)
     })
     .map_err(CliError::Failed)?;

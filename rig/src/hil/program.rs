@@ -56,15 +56,78 @@ impl ScenarioRun {
     }
 }
 
+/// The delay compensation of both actuators on its band: the compensators work on
+/// the desired and measured strokes low-passed at the band's edge (the rates
+/// through the same filter: it is linear), the rest of the desired stroke goes out
+/// as it is. Allocation-free after [`CommandShaper::new`].
+pub struct CommandShaper {
+    compensators: [Compensator; 2],
+    /// Low-passes of the desired strokes, their rates and the measured strokes.
+    band: Option<[[LowPass2; 2]; 3]>,
+}
+
+impl CommandShaper {
+    /// Both compensators, on the band below `band_hz` (0: the whole band).
+    pub fn new(compensators: [Compensator; 2], band_hz: f64, rate_hz: f64) -> anyhow::Result<Self> {
+        let band = if band_hz > 0.0 {
+            let lp = LowPass2::new(band_hz, rate_hz)?;
+            Some([[lp; 2]; 3])
+        } else {
+            None
+        };
+        Ok(CommandShaper { compensators, band })
+    }
+
+    /// The commands (model units) for the desired strokes, their rates and the
+    /// measured strokes; `start` settles the filters on these values.
+    pub fn command(
+        &mut self,
+        desired_m: [f64; 2],
+        desired_velocity_m_s: [f64; 2],
+        measured_m: [f64; 2],
+        start: bool,
+    ) -> [f64; 2] {
+        let mut command_m = [0.0; 2];
+        for (i, c) in self.compensators.iter_mut().enumerate() {
+            let (d, v, m) = (desired_m[i], desired_velocity_m_s[i], measured_m[i]);
+            command_m[i] = match &mut self.band {
+                // The compensator's correction on the band only: below it the
+                // command leads as the compensator says, above it is the wish.
+                Some([lp_d, lp_v, lp_m]) => {
+                    if start {
+                        lp_d[i].reset(d);
+                        lp_v[i].reset(v);
+                        lp_m[i].reset(m);
+                    }
+                    let dl = lp_d[i].step(d);
+                    d + c.step(dl, lp_v[i].step(v), lp_m[i].step(m)) - dl
+                }
+                None => c.step(d, v, m),
+            };
+        }
+        command_m
+    }
+
+    /// The compensators' estimates.
+    pub fn estimates(&self) -> [hisrig_model::compensation::Estimate; 2] {
+        self.compensators.each_ref().map(|c| c.estimate())
+    }
+}
+
 /// The hardware-in-the-loop program. Everything is allocated in [`HilProgram::new`].
 pub struct HilProgram {
     vehicle: Vehicle,
     scenario: ScenarioRun,
     wheelset: usize,
     mapping: Mapping,
-    compensators: [Compensator; 2],
+    shaper: CommandShaper,
     approach_ticks: u64,
     approach_from_m: [f64; 2],
+    /// After the scenario: where the return to the start position began (rig
+    /// positions) and at which tick.
+    return_from: Option<([f64; 2], u64)>,
+    /// The last request sent during the scenario (rig positions).
+    last_request_m: [f64; 2],
     /// The strokes the model wants now (its last step's result) and their rates.
     desired_m: [f64; 2],
     desired_velocity_m_s: [f64; 2],
@@ -77,10 +140,6 @@ pub struct HilProgram {
     /// force alone).
     twin: HisModel,
     split: Option<[LowPass2; 2]>,
-    /// The compensation band's low-passes of the desired strokes, their rates
-    /// (the filter is linear: the low-passed rate is the rate of the low-passed
-    /// stroke) and the measured strokes.
-    band: Option<[[LowPass2; 2]; 3]>,
     dt_s: f64,
     energy_warn_ratio: f64,
     energy_stop_ratio: f64,
@@ -110,24 +169,19 @@ impl HilProgram {
         } else {
             None
         };
-        let band = if hil.compensation_band_hz > 0.0 {
-            let lp = LowPass2::new(hil.compensation_band_hz, rate_hz)?;
-            Some([[lp; 2]; 3])
-        } else {
-            None
-        };
         Ok(HilProgram {
+            shaper: CommandShaper::new(compensators, hil.compensation_band_hz, rate_hz)?,
             twin,
             split,
-            band,
             dt_s: 1.0 / rate_hz,
             vehicle,
             scenario,
             wheelset,
             mapping: hil.mapping,
-            compensators,
             approach_ticks: (hil.approach_s * rate_hz).round().max(1.0) as u64,
             approach_from_m: [0.0; 2],
+            return_from: None,
+            last_request_m: [0.0; 2],
             desired_m: [rest.z_l_m, rest.z_r_m],
             desired_velocity_m_s: [rest.v_l_m_s, rest.v_r_m_s],
             last_position_m: [f64::NAN; 2],
@@ -143,9 +197,9 @@ impl HilProgram {
         })
     }
 
-    /// Program time the whole run takes: the approach and the scenario (s).
+    /// Program time the whole run takes: the approach, the scenario and the return (s).
     pub fn duration_s(&self, rate_hz: f64) -> f64 {
-        (self.approach_ticks as f64 + self.scenario.steps() as f64) / rate_hz
+        (2.0 * self.approach_ticks as f64 + self.scenario.steps() as f64) / rate_hz
     }
 
     /// Tracking and energy over the scenario so far.
@@ -182,6 +236,19 @@ impl TestProgram for HilProgram {
             }
         }
         self.record = HilSample::UNKNOWN;
+        // After the scenario, the same cosine back to the start position: a safe
+        // stop from the strokes the mean wind still held asked for 0.5 m/s and
+        // put 36-51 kN on the prototype.
+        if let Some((from, since)) = self.return_from {
+            let k = tick - since;
+            if k >= self.approach_ticks {
+                return ProgramStep::Finished;
+            }
+            let s = k as f64 / self.approach_ticks as f64;
+            let w = 0.5 - 0.5 * (std::f64::consts::PI * s).cos();
+            let target = self.start_position_m();
+            return ProgramStep::Request(from.map(|f| f + w * (target - f)));
+        }
         if tick < self.approach_ticks {
             if tick == 0 {
                 self.approach_from_m =
@@ -225,7 +292,11 @@ impl TestProgram for HilProgram {
         }
         let signals = match self.scenario.step_vehicle(&mut self.vehicle) {
             Step::Stepped(s) => s,
-            Step::Done => return ProgramStep::Finished,
+            Step::Done => {
+                self.return_from = Some((self.last_request_m, tick));
+                self.record = HilSample::UNKNOWN;
+                return ProgramStep::Request(self.last_request_m);
+            }
             Step::Rejected { t_s } => return Self::abort(AbortReason::ModelFailed, t_s, f64::NAN),
         };
         self.signals = signals;
@@ -235,30 +306,13 @@ impl TestProgram for HilProgram {
         self.twin.step(s, self.dt_s);
         self.desired_m = [s.z_l_m, s.z_r_m];
         self.desired_velocity_m_s = [s.v_l_m_s, s.v_r_m_s];
-        let mut command_m = [0.0; 2];
-        let start = tick == self.approach_ticks;
-        for (i, c) in self.compensators.iter_mut().enumerate() {
-            let (d, v, m) = (
-                self.desired_m[i],
-                self.desired_velocity_m_s[i],
-                measured_m[i],
-            );
-            command_m[i] = match &mut self.band {
-                // The compensator's correction on the band only: below it the
-                // command leads as the compensator says, above it is the wish.
-                Some([lp_d, lp_v, lp_m]) => {
-                    if start {
-                        lp_d[i].reset(d);
-                        lp_v[i].reset(v);
-                        lp_m[i].reset(m);
-                    }
-                    let dl = lp_d[i].step(d);
-                    d + c.step(dl, lp_v[i].step(v), lp_m[i].step(m)) - dl
-                }
-                None => c.step(d, v, m),
-            };
-        }
-        let est = self.compensators.each_ref().map(|c| c.estimate());
+        let command_m = self.shaper.command(
+            self.desired_m,
+            self.desired_velocity_m_s,
+            measured_m,
+            tick == self.approach_ticks,
+        );
+        let est = self.shaper.estimates();
         self.record = HilSample {
             model_t_s: signals.t_s,
             desired_m: desired_now,
@@ -299,7 +353,8 @@ impl TestProgram for HilProgram {
                 self.note = Some((EventKind::Warning, text));
             }
         }
-        ProgramStep::Request(command_m.map(|c| self.mapping.rig_position_m(c)))
+        self.last_request_m = command_m.map(|c| self.mapping.rig_position_m(c));
+        ProgramStep::Request(self.last_request_m)
     }
 
     fn fill(&self, sample: &mut Sample, running: bool) {

@@ -161,7 +161,7 @@ pub fn write(mcap: &Path, log: &RunLog, out: &Path) -> anyhow::Result<HilReport>
     let ran_s = rows.len() as f64 * dt;
     if rows.len() < expected {
         notes.push(format!(
-            "the scenario stopped at {ran_s:.2} s of {:.2} s: the indices are those of the part that ran",
+            "the scenario stopped at {ran_s:.2} s of {:.2} s: the indices, and the prediction's, are those of the part that ran",
             meta.duration_s
         ));
     }
@@ -171,10 +171,16 @@ pub fn write(mcap: &Path, log: &RunLog, out: &Path) -> anyhow::Result<HilReport>
             "the replay differs from the loop's model by up to {roll_diff:.3e} rad of roll"
         ));
     }
+    // The prediction's indices do not depend on the compensation.
+    let section = super::HilSection {
+        physical_wheelset: meta.physical_wheelset,
+        ..super::HilSection::default()
+    };
     let (prediction, _) = predict(
         &file,
         meta.scenario,
-        usize::from(meta.physical_wheelset - 1),
+        &section,
+        Some(rows.len()),
         &mut |_| {},
     )?;
 
