@@ -114,6 +114,10 @@ impl CommandShaper {
     }
 }
 
+/// Time constant over which the return after the scenario fades out the last
+/// command's velocity (s): 0.25 m/s stops within 2.5 mm at 25 m/s^2.
+const RETURN_FADE_S: f64 = 0.01;
+
 /// The hardware-in-the-loop program. Everything is allocated in [`HilProgram::new`].
 pub struct HilProgram {
     vehicle: Vehicle,
@@ -124,10 +128,10 @@ pub struct HilProgram {
     approach_ticks: u64,
     approach_from_m: [f64; 2],
     /// After the scenario: where the return to the start position began (rig
-    /// positions) and at which tick.
-    return_from: Option<([f64; 2], u64)>,
-    /// The last request sent during the scenario (rig positions).
-    last_request_m: [f64; 2],
+    /// positions), with what velocity (m/s) and at which tick.
+    return_from: Option<([f64; 2], [f64; 2], u64)>,
+    /// The last two requests sent during the scenario (rig positions, newest first).
+    last_request_m: [[f64; 2]; 2],
     /// The strokes the model wants now (its last step's result) and their rates.
     desired_m: [f64; 2],
     desired_velocity_m_s: [f64; 2],
@@ -181,7 +185,7 @@ impl HilProgram {
             approach_ticks: (hil.approach_s * rate_hz).round().max(1.0) as u64,
             approach_from_m: [0.0; 2],
             return_from: None,
-            last_request_m: [0.0; 2],
+            last_request_m: [[0.0; 2]; 2],
             desired_m: [rest.z_l_m, rest.z_r_m],
             desired_velocity_m_s: [rest.v_l_m_s, rest.v_r_m_s],
             last_position_m: [f64::NAN; 2],
@@ -239,15 +243,22 @@ impl TestProgram for HilProgram {
         // After the scenario, the same cosine back to the start position: a safe
         // stop from the strokes the mean wind still held asked for 0.5 m/s and
         // put 36-51 kN on the prototype.
-        if let Some((from, since)) = self.return_from {
+        // It starts with the command's velocity, fading out over RETURN_FADE_S
+        // (at most v0 times that of travel), so the hand-over asks for no jump in
+        // velocity.
+        if let Some((from, v0, since)) = self.return_from {
             let k = tick - since;
             if k >= self.approach_ticks {
                 return ProgramStep::Finished;
             }
+            let t = k as f64 * self.dt_s;
             let s = k as f64 / self.approach_ticks as f64;
             let w = 0.5 - 0.5 * (std::f64::consts::PI * s).cos();
+            let fade = RETURN_FADE_S * (1.0 - (-t / RETURN_FADE_S).exp()) * (1.0 - w);
             let target = self.start_position_m();
-            return ProgramStep::Request(from.map(|f| f + w * (target - f)));
+            return ProgramStep::Request(
+                [0, 1].map(|i| from[i] + w * (target - from[i]) + fade * v0[i]),
+            );
         }
         if tick < self.approach_ticks {
             if tick == 0 {
@@ -293,9 +304,12 @@ impl TestProgram for HilProgram {
         let signals = match self.scenario.step_vehicle(&mut self.vehicle) {
             Step::Stepped(s) => s,
             Step::Done => {
-                self.return_from = Some((self.last_request_m, tick));
+                let [p1, p0] = self.last_request_m;
+                let v0 = [0, 1].map(|i| (p1[i] - p0[i]) / self.dt_s);
+                // This cycle is the return's first: one period on from the last request.
+                self.return_from = Some(([0, 1].map(|i| p1[i] + v0[i] * self.dt_s), v0, tick));
                 self.record = HilSample::UNKNOWN;
-                return ProgramStep::Request(self.last_request_m);
+                return self.step(tick, _now_s, m);
             }
             Step::Rejected { t_s } => return Self::abort(AbortReason::ModelFailed, t_s, f64::NAN),
         };
@@ -353,8 +367,9 @@ impl TestProgram for HilProgram {
                 self.note = Some((EventKind::Warning, text));
             }
         }
-        self.last_request_m = command_m.map(|c| self.mapping.rig_position_m(c));
-        ProgramStep::Request(self.last_request_m)
+        let request = command_m.map(|c| self.mapping.rig_position_m(c));
+        self.last_request_m = [request, self.last_request_m[0]];
+        ProgramStep::Request(request)
     }
 
     fn fill(&self, sample: &mut Sample, running: bool) {
