@@ -218,6 +218,36 @@ fn the_ride_in_the_loop_reproduces_the_numerical_comfort() {
 }
 
 #[test]
+fn the_energy_indicator_stops_the_loop_safely() {
+    // Without compensation the ride's loop adds about 0.8 of the energy the
+    // prototype absorbs; a stop threshold of 0.3 must end it as a fault.
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("rig.toml");
+    let text =
+        RIDE_CONFIG.to_string() + "[hil]\nenergy_warn_ratio = 0.1\nenergy_stop_ratio = 0.3\n";
+    std::fs::write(&cfg, text).unwrap();
+    let out = dir.path().join("run");
+    let o = hisrig(&[
+        "hil",
+        "ride",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--compensation",
+        "none",
+        "--duration-s",
+        "20",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(4), "{stdout}");
+    assert!(
+        stdout.contains("the loop added energy") && stdout.contains("past the limit 0.300"),
+        "{stdout}"
+    );
+}
+
+#[test]
 fn a_ride_whose_compensated_command_is_too_fast_is_refused() {
     // The ride's strokes need about 30 m/s^2; the compensated command about twice
     // that, which the default limit (30) refuses before anything moves.
