@@ -136,7 +136,7 @@ pub trait Excitation {
 }
 
 /// C2 smoothstep 6x^5 - 15x^4 + 10x^3 on [0, 1] and its derivative.
-fn smoothstep(x: f64) -> (f64, f64) {
+pub(crate) fn smoothstep(x: f64) -> (f64, f64) {
     let x = x.clamp(0.0, 1.0);
     let x2 = x * x;
     (

@@ -4,7 +4,7 @@
 use crate::vehicle::{CarBodyLoads, Vehicle, VehicleConfig, VehicleInput, VehicleParams};
 use crate::wind::{CrosswindConfig, Gust, UnloadingIndex};
 
-use super::step::{rejected, Signals, Step};
+use super::step::{drive, Signals, Step};
 use super::{CrosswindSettings, ScenarioError};
 
 /// Time histories at the history interval.
@@ -183,18 +183,6 @@ pub fn run_crosswind(
         Vehicle::new(params, config).map_err(|e| ScenarioError::Model(e.to_string()))?;
     let mut run = CrosswindRun::new(params, wind, settings)?;
     let steps = run.steps();
-    loop {
-        match run.step(&mut vehicle) {
-            Step::Stepped(_) => {
-                let k = run.steps_taken();
-                if k.is_multiple_of(5_000) {
-                    progress(k as f64 / steps as f64);
-                }
-            }
-            Step::Done => break,
-            Step::Rejected { t_s } => return Err(rejected(t_s)),
-        }
-    }
-    progress(1.0);
+    drive(&mut || run.step(&mut vehicle), steps, 5_000, progress)?;
     Ok(run.finish())
 }

@@ -7,7 +7,7 @@ use crate::vehicle::{
     FloorPoint, Vehicle, VehicleConfig, VehicleInput, VehicleParams, WheelsetTrack,
 };
 
-use super::step::{rejected, Signals, Step};
+use super::step::{drive, Signals, Step};
 use super::{lateral_specific_force_mps2, wheelset_positions_m, RideSettings, ScenarioError};
 
 /// A few car-body signals at the history interval, for plots and files.
@@ -114,10 +114,8 @@ fn fade(t_s: f64, fade_s: f64) -> (f64, f64) {
     if fade_s <= 0.0 || t_s >= fade_s {
         return (1.0, 0.0);
     }
-    let u = (t_s / fade_s).max(0.0);
-    let w = u * u * u * (10.0 + u * (6.0 * u - 15.0));
-    let dw = 30.0 * u * u * (1.0 - u) * (1.0 - u) / fade_s;
-    (w, dw)
+    let (w, dw) = crate::signals::smoothstep(t_s / fade_s);
+    (w, dw / fade_s)
 }
 
 impl RideRun {
@@ -271,18 +269,6 @@ pub fn run_ride(
         Vehicle::new(params, config).map_err(|e| ScenarioError::Model(e.to_string()))?;
     let mut run = RideRun::new(params, &vehicle, settings)?;
     let steps = run.steps();
-    loop {
-        match run.step(&mut vehicle) {
-            Step::Stepped(_) => {
-                let k = run.steps_taken();
-                if k.is_multiple_of(10_000) {
-                    progress(k as f64 / steps as f64);
-                }
-            }
-            Step::Done => break,
-            Step::Rejected { t_s } => return Err(rejected(t_s)),
-        }
-    }
-    progress(1.0);
+    drive(&mut || run.step(&mut vehicle), steps, 10_000, progress)?;
     run.finish()
 }

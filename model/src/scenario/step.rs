@@ -47,6 +47,32 @@ pub enum Step {
     },
 }
 
+/// Takes the steps of a run of `steps` to its end, calling `progress` with the
+/// fraction done every `every` steps and with 1 at the end; the offline driver of
+/// both scenarios.
+pub(crate) fn drive(
+    step: &mut dyn FnMut() -> Step,
+    steps: usize,
+    every: usize,
+    progress: &mut dyn FnMut(f64),
+) -> Result<(), ScenarioError> {
+    let mut k = 0usize;
+    loop {
+        match step() {
+            Step::Stepped(_) => {
+                k += 1;
+                if k.is_multiple_of(every) {
+                    progress(k as f64 / steps as f64);
+                }
+            }
+            Step::Done => break,
+            Step::Rejected { t_s } => return Err(rejected(t_s)),
+        }
+    }
+    progress(1.0);
+    Ok(())
+}
+
 /// The error of a refused step.
 pub(crate) fn rejected(t_s: f64) -> ScenarioError {
     ScenarioError::Model(format!(

@@ -165,19 +165,13 @@ pub fn command(args: &HilCliArgs) -> Result<(), CliError> {
     let mut file = ScenarioFile::from_toml_str(&scenario_toml, &source)
         .map_err(|e| CliError::Usage(format!("--vehicle {source}: {e}")))?;
     let scenario = args.scenario;
-    let default_duration_s = match scenario {
-        Scenario::Ride => file.ride.duration_s,
-        Scenario::Crosswind => file.crosswind.duration_s,
-    };
+    let default_duration_s = file.duration_s(scenario);
     if let Some(d) = args.duration_s {
         file.set_duration(scenario, d)
             .map_err(|e| CliError::Usage(format!("--duration-s: {e}")))?;
     }
-    let duration_s = match scenario {
-        Scenario::Ride => file.ride.duration_s,
-        Scenario::Crosswind => file.crosswind.duration_s,
-    };
-    let step_s = prediction::file_step_s(&file, scenario);
+    let duration_s = file.duration_s(scenario);
+    let step_s = file.step_s(scenario);
     let rate_hz = cfg.rig.rate_hz;
     if ((1.0 / rate_hz) - step_s).abs() > 1e-12 {
         return Err(CliError::Usage(format!(

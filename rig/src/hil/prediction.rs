@@ -83,7 +83,7 @@ pub fn predict(
     let mut vehicle = Vehicle::new(&file.vehicle, &vehicle_config(file, None))?;
     let mut run = scenario_run(file, scenario, &vehicle)?;
     let steps = run.steps().max(1);
-    let dt = file_step_s(file, scenario);
+    let dt = file.step_s(scenario);
     let comp = || Compensator::new(&hil.compensation, dt);
     let mut shaper = CommandShaper::new([comp()?, comp()?], hil.compensation_band_hz, 1.0 / dt)?;
     // The actuator as a pure delay of the configured length.
@@ -147,11 +147,7 @@ pub fn predict(
             keep(&mut ext.velocity_m_s[i], v[i], t);
             keep(&mut ext.force_n[i], f[i], t);
             if let Some(p) = previous_v {
-                keep(
-                    &mut ext.acceleration_m_s2[i],
-                    (v[i] - p[i]) / file_step_s(file, scenario),
-                    t,
-                );
+                keep(&mut ext.acceleration_m_s2[i], (v[i] - p[i]) / dt, t);
             }
         }
         previous_v = Some(v);
@@ -162,14 +158,6 @@ pub fn predict(
     }
     progress(1.0);
     Ok((run.finish()?, ext))
-}
-
-/// The model step of `scenario` in `file` (s).
-pub fn file_step_s(file: &ScenarioFile, scenario: Scenario) -> f64 {
-    match scenario {
-        Scenario::Ride => file.ride.step_s,
-        Scenario::Crosswind => file.crosswind.step_s,
-    }
 }
 
 /// Checks the prediction's extremes, mapped to the rig, against the envelope and

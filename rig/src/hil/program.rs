@@ -114,6 +114,12 @@ impl CommandShaper {
     }
 }
 
+/// The weight of a cosine blend at `s` in [0, 1]: 0 to 1 with zero slope at both
+/// ends (the approach to the start position and the return to it).
+fn cosine_blend(s: f64) -> f64 {
+    0.5 - 0.5 * (std::f64::consts::PI * s).cos()
+}
+
 /// Time constant over which the return after the scenario fades out the last
 /// command's velocity (s): 0.25 m/s stops within 2.5 mm at 25 m/s^2.
 const RETURN_FADE_S: f64 = 0.01;
@@ -253,7 +259,7 @@ impl TestProgram for HilProgram {
             }
             let t = k as f64 * self.dt_s;
             let s = k as f64 / self.approach_ticks as f64;
-            let w = 0.5 - 0.5 * (std::f64::consts::PI * s).cos();
+            let w = cosine_blend(s);
             let fade = RETURN_FADE_S * (1.0 - (-t / RETURN_FADE_S).exp()) * (1.0 - w);
             let target = self.start_position_m();
             return ProgramStep::Request(
@@ -268,7 +274,7 @@ impl TestProgram for HilProgram {
             }
             // A cosine blend: zero velocity at both ends.
             let s = tick as f64 / self.approach_ticks as f64;
-            let w = 0.5 - 0.5 * (std::f64::consts::PI * s).cos();
+            let w = cosine_blend(s);
             let target = self.start_position_m();
             return ProgramStep::Request(
                 self.approach_from_m.map(|from| from + w * (target - from)),

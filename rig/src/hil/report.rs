@@ -136,6 +136,16 @@ fn headline(o: &RunOutcome) -> Vec<(&'static str, f64)> {
     }
 }
 
+/// The headline indices of the HIL run next to the prediction's: (key, HIL,
+/// numerical).
+fn versus(hil: &RunOutcome, prediction: &RunOutcome) -> Vec<(&'static str, f64, f64)> {
+    headline(hil)
+        .into_iter()
+        .zip(headline(prediction))
+        .map(|((k, h), (_, p))| (k, h, p))
+        .collect()
+}
+
 /// Reads the run's settings, replays it, runs the prediction and writes the files.
 pub fn write(mcap: &Path, log: &RunLog, out: &Path) -> anyhow::Result<HilReport> {
     let meta = HilMeta::from_log(log)?;
@@ -147,7 +157,7 @@ pub fn write(mcap: &Path, log: &RunLog, out: &Path) -> anyhow::Result<HilReport>
     if rows.is_empty() {
         anyhow::bail!("the run never started its scenario (no /hil/state with a model time)");
     }
-    let dt = super::prediction::file_step_s(&file, meta.scenario);
+    let dt = file.step_s(meta.scenario);
     let expected = (meta.duration_s / dt).round() as usize;
     let gaps = rows
         .windows(2)
@@ -213,7 +223,7 @@ pub fn write(mcap: &Path, log: &RunLog, out: &Path) -> anyhow::Result<HilReport>
     let pred_json = sim::indices_json(&file, meta.scenario, train, &prediction, f64::NAN);
     let finite = |x: f64| if x.is_finite() { json!(x) } else { json!(null) };
     let mut compare = serde_json::Map::new();
-    for ((k, h), (_, p)) in headline(&hil).into_iter().zip(headline(&prediction)) {
+    for (k, h, p) in versus(&hil, &prediction) {
         compare.insert(
             k.into(),
             json!({"hil": finite(h), "numerical": finite(p), "difference_ratio": finite(h / p - 1.0)}),
@@ -430,7 +440,7 @@ fn markdown(r: &HilReport, mcap: &Path, log: &RunLog) -> String {
         s,
         "| index | HIL | numerical | difference |\n|---|---|---|---|"
     );
-    for ((k, h), (_, p)) in headline(&r.hil).into_iter().zip(headline(&r.prediction)) {
+    for (k, h, p) in versus(&r.hil, &r.prediction) {
         let _ = writeln!(
             s,
             "| {k} | {h:.4} | {p:.4} | {:+.2} % |",
@@ -482,7 +492,7 @@ pub fn print(r: &HilReport) {
         "{:<16} {:>10} {:>10} {:>9}",
         "index", "HIL", "numerical", "diff"
     );
-    for ((k, h), (_, p)) in headline(&r.hil).into_iter().zip(headline(&r.prediction)) {
+    for (k, h, p) in versus(&r.hil, &r.prediction) {
         println!(
             "{k:<16} {h:>10.4} {p:>10.4} {:>+8.2}%",
             100.0 * (h / p - 1.0)

@@ -113,6 +113,22 @@ impl ScenarioFile {
 }
 
 impl ScenarioFile {
+    /// `scenario`'s simulated time (s).
+    pub fn duration_s(&self, scenario: Scenario) -> f64 {
+        match scenario {
+            Scenario::Ride => self.ride.duration_s,
+            Scenario::Crosswind => self.crosswind.duration_s,
+        }
+    }
+
+    /// `scenario`'s model step (s).
+    pub fn step_s(&self, scenario: Scenario) -> f64 {
+        match scenario {
+            Scenario::Ride => self.ride.step_s,
+            Scenario::Crosswind => self.crosswind.step_s,
+        }
+    }
+
     /// Sets `scenario`'s simulated time, checked like the file's own value, before
     /// anything runs.
     pub fn set_duration(

@@ -66,11 +66,7 @@ pub fn command(
         .flat_map(|&t| [(t, Scenario::Ride), (t, Scenario::Crosswind)])
         .collect();
     // Progress in simulated milliseconds, summed over the runs.
-    let weight = |s: Scenario| match s {
-        Scenario::Ride => file.ride.duration_s,
-        Scenario::Crosswind => file.crosswind.duration_s,
-    };
-    let total_ms: f64 = work.iter().map(|w| weight(w.1) * 1000.0).sum();
+    let total_ms: f64 = work.iter().map(|w| file.duration_s(w.1) * 1000.0).sum();
     let done_ms: Vec<AtomicU64> = work.iter().map(|_| AtomicU64::new(0)).collect();
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<(RunOutcome, f64)>>> =
@@ -97,7 +93,7 @@ pub fn command(
                     if failure.lock().map(|f| f.is_some()).unwrap_or(true) {
                         break;
                     }
-                    let ms = weight(scenario) * 1000.0;
+                    let ms = file.duration_s(scenario) * 1000.0;
                     let t0 = Instant::now();
                     let r = run_one(&file, scenario, train, &mut |f| {
                         done_ms[i].store((f * ms) as u64, Ordering::Relaxed)
