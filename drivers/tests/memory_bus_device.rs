@@ -1,9 +1,10 @@
-//! The in-process default: controller (`CanDevice`) and simulated device on the
+//! The in-process default: controller (`HisrigCanDevice`) and simulated device on the
 //! in-memory bus, the device on its own real-time thread. The same code as over
 //! vcan, only the transport differs.
 
 use hisrig_drivers::clock;
-use hisrig_drivers::device::{ActuatorSetpoint, CanDevice, Device};
+use hisrig_drivers::device::{ActuatorSetpoint, Device};
+use hisrig_drivers::hisrig_can::HisrigCanDevice;
 use hisrig_drivers::protocol::{CommandCode, ControllerState, DeviceState};
 use hisrig_drivers::simdev::runner::RunningDevice;
 use hisrig_drivers::simdev::{SimDevice, SimDeviceConfig};
@@ -22,7 +23,7 @@ fn enable_stream_and_read_forces_over_the_memory_bus() {
     };
     let sim = SimDevice::new(cfg, HisParams::default()).unwrap();
     let running = RunningDevice::spawn(sim, dev_port).unwrap();
-    let mut dev = CanDevice::new(ctrl);
+    let mut dev = HisrigCanDevice::new(ctrl);
 
     let start = clock::now_s();
     let mut t = start;
@@ -104,5 +105,5 @@ fn enable_stream_and_read_forces_over_the_memory_bus() {
         report.frames_sent > 5000 && report.frames_received > 5000,
         "{report:?}"
     );
-    assert_eq!(dev.measurements().rx.bad_crc, 0);
+    assert_eq!(dev.measurements().link.rx_bad_crc, 0);
 }

@@ -1,20 +1,15 @@
-//! hisrig rig library: commands, outputs and reports of the `hisrig` binary.
+//! The `hisrig` binary's library: the command line (`cli`, `commands`, `exit`),
+//! the test programs (`programs`: the sweep, the hardware-in-the-loop
+//! co-simulation), the sweep's report (`report`), the offline scenarios
+//! (`scenario`), plotting (`plot`) and run folders (`run_dir`). The real-time
+//! loop, the recorder, the rig config and the session are in `hisrig-runtime`.
 
-pub mod bench_cmd;
-pub mod can_cmd;
 pub mod cli;
-pub mod comfort_cmd;
-pub mod hil;
-pub mod hpu_cmd;
-pub mod model_sweep;
+pub mod commands;
+pub mod exit;
 pub mod plot;
-pub mod record;
+pub mod programs;
+pub mod reference;
 pub mod report;
-pub mod rt;
 pub mod run_dir;
-pub mod session;
-pub mod sim;
-pub mod simdev_cmd;
-pub mod sweep;
-pub mod track_cmd;
-pub mod vehicle_cmd;
+pub mod scenario;

@@ -88,6 +88,7 @@ fn a_sweep_the_envelope_cannot_follow_is_refused_before_anything_moves() {
     assert!(!out.exists());
     let o = hisrig(&["sweep", "--device", "usb0", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("rig.device = usb0"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--device = usb0: must be \"sim\""), "{err}");
     assert!(!out.exists());
 }

@@ -106,6 +106,32 @@ pub enum Cause {
         /// The tolerated burst.
         limit: f64,
     },
+    /// The device's bus interface is down or gone (unplugged, `ip link set down`).
+    BusDown,
+    /// The bus controller went bus-off.
+    BusOff,
+    /// Error frames on the bus above the tolerated rate.
+    BusErrors {
+        /// Errors beyond the tolerated rate.
+        excess: f64,
+        /// The tolerated burst.
+        limit: f64,
+    },
+    /// Sends refused on a full transmit queue above the tolerated rate (frames
+    /// to the device were dropped).
+    SendsRefused {
+        /// Refusals beyond the tolerated rate.
+        excess: f64,
+        /// The tolerated burst.
+        limit: f64,
+    },
+    /// Sends or receives failing with I/O errors above the tolerated rate.
+    LinkIoErrors {
+        /// Errors beyond the tolerated rate.
+        excess: f64,
+        /// The tolerated burst.
+        limit: f64,
+    },
     /// The device reports a fault: its state is Fault, or a bit of
     /// `device_fault_mask` is set.
     DeviceFault {
@@ -178,7 +204,7 @@ pub enum Cause {
         /// Which actuator.
         side: Side,
         /// Which limits the request broke.
-        flags: crate::envelope::LimitFlags,
+        flags: crate::limit_flags::LimitFlags,
         /// The request (m).
         requested_m: f64,
     },
@@ -257,6 +283,11 @@ impl Cause {
             | (PressuresStale { .. }, PressuresStale { .. })
             | (CrcErrors { .. }, CrcErrors { .. })
             | (SequenceErrors { .. }, SequenceErrors { .. })
+            | (BusDown, BusDown)
+            | (BusOff, BusOff)
+            | (BusErrors { .. }, BusErrors { .. })
+            | (SendsRefused { .. }, SendsRefused { .. })
+            | (LinkIoErrors { .. }, LinkIoErrors { .. })
             | (DeviceFault { .. }, DeviceFault { .. })
             | (DeviceNotEnabled { .. }, DeviceNotEnabled { .. })
             | (DeviceNotReady { .. }, DeviceNotReady { .. })
@@ -343,6 +374,20 @@ impl std::fmt::Display for Cause {
             Cause::SequenceErrors { excess, limit } => write!(
                 f,
                 "alive-counter errors: {excess:.1} beyond the tolerated rate (burst limit {limit})"
+            ),
+            Cause::BusDown => write!(f, "bus down: the device's interface is down or gone"),
+            Cause::BusOff => write!(f, "bus off: the CAN controller left the bus"),
+            Cause::BusErrors { excess, limit } => write!(
+                f,
+                "bus error frames: {excess:.1} beyond the tolerated rate (burst limit {limit})"
+            ),
+            Cause::SendsRefused { excess, limit } => write!(
+                f,
+                "sends refused (transmit queue full): {excess:.1} beyond the tolerated rate (burst limit {limit})"
+            ),
+            Cause::LinkIoErrors { excess, limit } => write!(
+                f,
+                "link I/O errors: {excess:.1} beyond the tolerated rate (burst limit {limit})"
             ),
             Cause::DeviceFault { state, bits } => {
                 write!(f, "device fault (state {state:?}, bits {bits:#06x})")
@@ -534,6 +579,20 @@ mod tests {
                 excess: 11.0,
                 limit: 10.0,
             },
+            Cause::BusDown,
+            Cause::BusOff,
+            Cause::BusErrors {
+                excess: 11.0,
+                limit: 10.0,
+            },
+            Cause::SendsRefused {
+                excess: 11.0,
+                limit: 10.0,
+            },
+            Cause::LinkIoErrors {
+                excess: 11.0,
+                limit: 10.0,
+            },
             Cause::DeviceNotEnabled { state: None },
             Cause::DeviceNotEnabled {
                 state: Some(DeviceState::Disabled),
@@ -563,7 +622,7 @@ mod tests {
             },
             Cause::EnvelopeLeft {
                 side: Side::Left,
-                flags: crate::envelope::LimitFlags::STROKE,
+                flags: crate::limit_flags::LimitFlags::STROKE,
                 requested_m: 0.031,
             },
             Cause::ProgramAbort {

@@ -23,6 +23,7 @@
 pub mod cause;
 pub mod envelope;
 pub mod hpu;
+pub mod limit_flags;
 pub mod limits;
 pub mod list;
 pub mod observation;
@@ -38,7 +39,7 @@ pub use hpu::{HpuLimits, HpuObservation};
 pub use limits::{ActuatorLimits, Limits, LimitsError};
 pub use list::FixedList;
 pub use observation::{
-    ActuatorObservation, DeviceState, DeviceStatus, LinkCounters, Observation, Side,
+    ActuatorObservation, BusState, DeviceState, DeviceStatus, LinkCounters, Observation, Side,
     PRESSURE_CHANNELS,
 };
 pub use preflight::{Check, CheckSet, PreflightReport, RestDetector};

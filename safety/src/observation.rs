@@ -82,13 +82,37 @@ pub struct DeviceStatus {
     pub received_s: f64,
 }
 
-/// The controller's own receive-error counters, cumulative since start.
+/// The state of the bus the device is on, as its transport reports it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum BusState {
+    /// Error-active: all well.
+    #[default]
+    Active,
+    /// An error counter passed the warning level.
+    Warning,
+    /// Error-passive.
+    Passive,
+    /// Bus-off: the controller left the bus.
+    BusOff,
+    /// The interface is down or gone.
+    Down,
+}
+
+/// The controller's own link counters, cumulative since start, and the bus state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct LinkCounters {
     /// Frames refused for a bad CRC.
     pub crc_errors: u64,
     /// Frames repeated or lost (alive-counter errors).
     pub sequence_errors: u64,
+    /// Error frames the bus controller reported.
+    pub error_frames: u64,
+    /// Sends refused because the transmit queue was full.
+    pub tx_queue_full: u64,
+    /// Sends and receives that failed otherwise (I/O errors).
+    pub io_errors: u64,
+    /// The bus state now.
+    pub bus: BusState,
 }
 
 /// Everything the supervisor is told about the device in one cycle.

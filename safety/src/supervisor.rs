@@ -49,7 +49,7 @@ use crate::envelope::{check_measurements, Envelope, LimitFlags, Setpoint};
 use crate::hpu::{check_hpu, HpuLimits, HpuObservation};
 use crate::limits::{Limits, LimitsError};
 use crate::list::FixedList;
-use crate::observation::{DeviceState, Observation, Side};
+use crate::observation::{BusState, DeviceState, Observation, Side};
 use crate::preflight::{preflight, Check, PreflightReport, RestDetector};
 use crate::safe_stop::SafeStop;
 use crate::state::{Latched, Refusal, Request, RunState, StateMachine, Transition};
@@ -84,6 +84,9 @@ pub enum Event {
     },
     /// An accepted reset was not confirmed by the device in time.
     ResetAbandoned,
+    /// The bus went error-warning or error-passive: the run goes on (bus-off and
+    /// down are faults), but frames may soon be lost.
+    BusDegraded(BusState),
 }
 
 /// The events of one cycle (since the previous decision). More than fit are
@@ -149,6 +152,8 @@ pub struct Supervisor {
     hpu: Option<(HpuLimits, HpuObservation)>,
     /// A request the envelope would shape is a fault, not a shaped setpoint.
     strict: bool,
+    /// The bus state of the previous observation.
+    bus: BusState,
 }
 
 impl Supervisor {
@@ -177,6 +182,7 @@ impl Supervisor {
             events: Events::new(),
             hpu: None,
             strict: false,
+            bus: BusState::Active,
         })
     }
 
@@ -305,6 +311,12 @@ impl Supervisor {
             }
         }
         self.link.update(now_s, obs);
+        if obs.link.bus != self.bus {
+            if matches!(obs.link.bus, BusState::Warning | BusState::Passive) {
+                self.events.push(Event::BusDegraded(obs.link.bus));
+            }
+            self.bus = obs.link.bus;
+        }
 
         if self.machine.reset_pending() {
             let mask = self.limits.device_fault_mask;
@@ -921,5 +933,36 @@ mod tests {
         );
         assert!(s.request(Request::EStop).is_ok());
         assert_eq!(s.latched().len(), 1, "latched once");
+    }
+
+    #[test]
+    fn a_bus_down_faults_a_run_and_a_passive_bus_only_warns() {
+        let (mut s, mut t) = running(Supervisor::new(Limits::default(), DT).unwrap());
+        let mut o = obs(t + DT, DeviceState::Enabled, [0.0; 2]);
+        o.link.bus = BusState::Passive;
+        t += DT;
+        s.observe(t, &o);
+        let d = s.filter([0.0; 2]);
+        assert_eq!(d.state, RunState::Running);
+        assert!(d
+            .events
+            .iter()
+            .any(|e| e == Event::BusDegraded(BusState::Passive)));
+        // The same state again: no second warning.
+        t += DT;
+        o = obs(t, DeviceState::Enabled, [0.0; 2]);
+        o.link.bus = BusState::Passive;
+        s.observe(t, &o);
+        assert!(s.filter([0.0; 2]).events.is_empty());
+        t += DT;
+        o = obs(t, DeviceState::Enabled, [0.0; 2]);
+        o.link.bus = BusState::Down;
+        assert_eq!(s.observe(t, &o), RunState::Fault);
+        let d = s.filter([0.0; 2]);
+        assert!(d.events.iter().any(|e| e == Event::Raised(Cause::BusDown)));
+        assert_eq!(
+            Cause::BusDown.to_string(),
+            "bus down: the device's interface is down or gone"
+        );
     }
 }

@@ -4,7 +4,7 @@
 
 use crate::cause::{Cause, Causes};
 use crate::limits::Limits;
-use crate::observation::{age_s, DeviceState, DeviceStatus, Observation, Side};
+use crate::observation::{age_s, BusState, DeviceState, DeviceStatus, Observation, Side};
 
 /// Appends a cause for each actuator feedback older than `feedback_timeout_s`, and
 /// for a status or pressures older than `status_timeout_s` (never received counts
@@ -147,17 +147,26 @@ impl ErrorRate {
     }
 }
 
-/// The receive-error watchdogs: CRC errors and alive-counter errors, each counted
-/// on both ends of the link (the controller's receiver and the device's, from its
-/// status).
+/// The link watchdogs: CRC errors and alive-counter errors, each counted on both
+/// ends of the link (the controller's receiver and the device's, from its
+/// status); error frames, sends refused on a full queue and I/O errors of the
+/// controller's transport, each against the same tolerated rate; and the bus
+/// state (down or bus-off is a cause at once).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LinkWatchdog {
     crc_local: CounterDelta,
     crc_device: WrappingDelta,
     sequence_local: CounterDelta,
     sequence_device: WrappingDelta,
+    error_frames_seen: CounterDelta,
+    tx_queue_full_seen: CounterDelta,
+    io_errors_seen: CounterDelta,
     crc: ErrorRate,
     sequence: ErrorRate,
+    error_frames: ErrorRate,
+    tx_queue_full: ErrorRate,
+    io_errors: ErrorRate,
+    bus: BusState,
 }
 
 impl LinkWatchdog {
@@ -168,9 +177,21 @@ impl LinkWatchdog {
             crc_device: WrappingDelta::default(),
             sequence_local: CounterDelta::default(),
             sequence_device: WrappingDelta::default(),
+            error_frames_seen: CounterDelta::default(),
+            tx_queue_full_seen: CounterDelta::default(),
+            io_errors_seen: CounterDelta::default(),
             crc: ErrorRate::new(limits.errors_per_s, limits.error_burst),
             sequence: ErrorRate::new(limits.errors_per_s, limits.error_burst),
+            error_frames: ErrorRate::new(limits.errors_per_s, limits.error_burst),
+            tx_queue_full: ErrorRate::new(limits.errors_per_s, limits.error_burst),
+            io_errors: ErrorRate::new(limits.errors_per_s, limits.error_burst),
+            bus: BusState::Active,
         }
+    }
+
+    /// The bus state of the latest observation.
+    pub fn bus(&self) -> BusState {
+        self.bus
     }
 
     /// Takes in the counters of `obs`.
@@ -183,11 +204,21 @@ impl LinkWatchdog {
         }
         self.crc.add(now_s, crc);
         self.sequence.add(now_s, seq);
+        let l = &obs.link;
+        let frames = self.error_frames_seen.delta(l.error_frames);
+        self.error_frames.add(now_s, frames);
+        let full = self.tx_queue_full_seen.delta(l.tx_queue_full);
+        self.tx_queue_full.add(now_s, full);
+        let io = self.io_errors_seen.delta(l.io_errors);
+        self.io_errors.add(now_s, io);
+        self.bus = l.bus;
     }
 
-    /// True when neither kind has tripped.
+    /// True when no kind has tripped and the bus is neither down nor bus-off.
     pub fn healthy(&self) -> bool {
-        !self.crc.tripped() && !self.sequence.tripped()
+        let mut causes = Causes::new();
+        self.check(&mut causes);
+        causes.is_empty()
     }
 
     /// Appends a cause for each kind that has tripped.
@@ -202,6 +233,33 @@ impl LinkWatchdog {
             out.push(Cause::SequenceErrors {
                 excess: self.sequence.level(),
                 limit: self.sequence.burst(),
+            });
+        }
+        match self.bus {
+            BusState::Down => {
+                out.push(Cause::BusDown);
+            }
+            BusState::BusOff => {
+                out.push(Cause::BusOff);
+            }
+            BusState::Active | BusState::Warning | BusState::Passive => {}
+        }
+        if self.error_frames.tripped() {
+            out.push(Cause::BusErrors {
+                excess: self.error_frames.level(),
+                limit: self.error_frames.burst(),
+            });
+        }
+        if self.tx_queue_full.tripped() {
+            out.push(Cause::SendsRefused {
+                excess: self.tx_queue_full.level(),
+                limit: self.tx_queue_full.burst(),
+            });
+        }
+        if self.io_errors.tripped() {
+            out.push(Cause::LinkIoErrors {
+                excess: self.io_errors.level(),
+                limit: self.io_errors.burst(),
             });
         }
     }
@@ -370,5 +428,66 @@ mod tests {
         w.check(&mut out);
         assert!(matches!(out.first(), Some(Cause::SequenceErrors { .. })));
         assert_eq!(out.len(), 1);
+    }
+
+    #[test]
+    fn a_bus_down_or_off_is_a_cause_at_once_and_a_degraded_bus_is_not() {
+        let l = Limits::default();
+        for (bus, want) in [
+            (BusState::Down, Some(Cause::BusDown)),
+            (BusState::BusOff, Some(Cause::BusOff)),
+            (BusState::Passive, None),
+            (BusState::Warning, None),
+            (BusState::Active, None),
+        ] {
+            let mut w = LinkWatchdog::new(&l);
+            let mut o = fresh_at(0.0);
+            o.link.bus = bus;
+            w.update(0.0, &o);
+            let mut out = Causes::new();
+            w.check(&mut out);
+            assert_eq!(out.first(), want, "{bus:?}");
+            assert_eq!(w.healthy(), want.is_none(), "{bus:?}");
+            assert_eq!(w.bus(), bus);
+        }
+    }
+
+    #[test]
+    fn error_frames_refused_sends_and_io_errors_each_have_their_rate() {
+        let l = Limits::default();
+        type Set = fn(&mut LinkCounters, u64);
+        let kinds: [(Set, fn(&Cause) -> bool); 3] = [
+            (
+                |c, n| c.error_frames = n,
+                |c| matches!(c, Cause::BusErrors { .. }),
+            ),
+            (
+                |c, n| c.tx_queue_full = n,
+                |c| matches!(c, Cause::SendsRefused { .. }),
+            ),
+            (
+                |c, n| c.io_errors = n,
+                |c| matches!(c, Cause::LinkIoErrors { .. }),
+            ),
+        ];
+        for (set, is) in kinds {
+            let mut w = LinkWatchdog::new(&l);
+            let mut o = fresh_at(0.0);
+            set(&mut o.link, 100); // before the start: the base
+            w.update(0.0, &o);
+            // A trickle at the tolerated rate (20/s) never trips.
+            for k in 1..=1000u64 {
+                set(&mut o.link, 100 + k / 50);
+                w.update(k as f64 * 1e-3, &o);
+            }
+            assert!(w.healthy());
+            // A burst above the tolerated one does, with its own cause.
+            set(&mut o.link, 100 + 20 + 11);
+            w.update(1.001, &o);
+            let mut out = Causes::new();
+            w.check(&mut out);
+            assert_eq!(out.len(), 1, "{out:?}");
+            assert!(out.first().is_some_and(|c| is(&c)), "{out:?}");
+        }
     }
 }

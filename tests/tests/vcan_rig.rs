@@ -1,4 +1,4 @@
-//! The CAN path for real: a controller (this test, through `CanDevice` on a
+//! The CAN path for real: a controller (this test, through `HisrigCanDevice` on a
 //! SocketCAN socket) and `hisrig simdev` as a separate process on vcan. Enabling,
 //! streaming setpoints, forces against the HIS model, the device watchdog, e-stop,
 //! fault injection, and a `candump` capture decoded by `cantools` with the DBC.
@@ -13,7 +13,8 @@ use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 use hisrig_drivers::clock;
-use hisrig_drivers::device::{ActuatorSetpoint, CanDevice, Device, Measurements};
+use hisrig_drivers::device::{ActuatorSetpoint, Device, Measurements};
+use hisrig_drivers::hisrig_can::HisrigCanDevice;
 use hisrig_drivers::protocol::{
     CommandCode, ControllerState, DeviceFaults, DeviceState, Message, SimFaultKind,
 };
@@ -90,14 +91,14 @@ fn tempfile_dir() -> PathBuf {
     std::env::temp_dir()
 }
 
-fn controller() -> CanDevice<SocketCanTransport> {
-    CanDevice::new(SocketCanTransport::open(&iface()).expect("vcan interface opens"))
+fn controller() -> HisrigCanDevice<SocketCanTransport> {
+    HisrigCanDevice::new(SocketCanTransport::open(&iface()).expect("vcan interface opens"))
 }
 
 /// Polls (sending heartbeats every 20 ms and holding setpoints if given) until
 /// `done` says so or `timeout_s` passes; returns the last measurements.
 fn wait_until(
-    dev: &mut CanDevice<SocketCanTransport>,
+    dev: &mut HisrigCanDevice<SocketCanTransport>,
     hold: Option<[ActuatorSetpoint; 2]>,
     timeout_s: f64,
     done: impl Fn(&Measurements) -> bool,
@@ -133,7 +134,7 @@ fn zero() -> [ActuatorSetpoint; 2] {
 }
 
 /// Starts a device and brings it to Enabled.
-fn enabled(config: Option<&str>) -> (Simdev, CanDevice<SocketCanTransport>) {
+fn enabled(config: Option<&str>) -> (Simdev, HisrigCanDevice<SocketCanTransport>) {
     let sim = Simdev::start(config);
     let mut dev = controller();
     wait_until(&mut dev, None, 20.0, |m| {
@@ -159,7 +160,7 @@ struct Sample {
 }
 
 /// Streams `signal` at 1 kHz and records what comes back.
-fn stream(dev: &mut CanDevice<SocketCanTransport>, signal: &dyn Excitation) -> Vec<Sample> {
+fn stream(dev: &mut HisrigCanDevice<SocketCanTransport>, signal: &dyn Excitation) -> Vec<Sample> {
     let mut out = Vec::new();
     let start = clock::now_s();
     let mut deadline = start;
@@ -354,7 +355,8 @@ fn the_device_watchdog_trips_when_setpoints_stop() {
         })
     })
     .expect("watchdog fault reported");
-    assert!(m.status.unwrap().value.setpoint_age_ms >= 20);
+    assert!(m.status.is_some());
+    assert!(dev.protocol_status().unwrap().value.setpoint_age_ms >= 20);
     // The watchdog fault clears only once setpoints flow again (its cause gone).
     wait_until(&mut dev, Some(zero()), 0.2, |_| false);
     dev.command(CommandCode::ClearFault).unwrap();
@@ -397,7 +399,7 @@ fn injected_faults_are_detected_by_the_controller() {
     let (_sim, mut dev) = enabled(None);
     let hold = Some(zero());
     let baseline = wait_until(&mut dev, hold, 1.0, |_| false).unwrap_or(*dev.measurements());
-    let fault = |dev: &mut CanDevice<SocketCanTransport>, kind, active, value| {
+    let fault = |dev: &mut HisrigCanDevice<SocketCanTransport>, kind, active, value| {
         dev.send_message(&Message::SimFault {
             kind,
             active,
@@ -409,15 +411,17 @@ fn injected_faults_are_detected_by_the_controller() {
     // Corrupted CRCs are refused and counted.
     fault(&mut dev, SimFaultKind::CorruptCrc, true, 200_000);
     let m = wait_until(&mut dev, hold, 5.0, |m| {
-        m.rx.bad_crc > baseline.rx.bad_crc + 20
+        m.link.rx_bad_crc > baseline.link.rx_bad_crc + 20
     })
     .expect("bad CRCs counted");
     fault(&mut dev, SimFaultKind::CorruptCrc, false, 0);
 
     // Dropped frames show as counter gaps.
     fault(&mut dev, SimFaultKind::DropFrames, true, 200_000);
-    let m2 = wait_until(&mut dev, hold, 5.0, |x| x.rx.lost > m.rx.lost + 20)
-        .expect("lost frames counted");
+    let m2 = wait_until(&mut dev, hold, 5.0, |x| {
+        x.link.rx_lost > m.link.rx_lost + 20
+    })
+    .expect("lost frames counted");
     fault(&mut dev, SimFaultKind::DropFrames, false, 0);
 
     // A force bias shows in the measured force at rest.
@@ -648,4 +652,97 @@ fn the_hil_crosswind_runs_over_can_against_simdev() {
         return;
     }
     panic!("three HIL runs over CAN faulted on guest stalls; the last:\n{last}");
+}
+
+/// Unplugging the bus mid-sweep: `hisrig sweep --device hisrig-can:IFACE` runs
+/// against `hisrig simdev`, the test brings the interface down (`ip link set
+/// down`, as pulling the adapter does) while the rig moves, and the run must stop
+/// as a fault whose first cause is "bus down": the transport's ENETDOWN reaches
+/// the supervisor at once, before the feedback (0.1 s here) could go stale. The
+/// recording keeps the bus state and the failed sends in `/loop/timing`.
+#[test]
+#[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
+fn unplugging_the_bus_mid_sweep_stops_the_run_with_bus_down() {
+    let _bus = bus();
+    let dir = std::env::temp_dir().join(format!("hisrig-vcan-unplug-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rig = dir.join("rig.toml");
+    std::fs::write(
+        &rig,
+        format!(
+            "[rig]\nrate_hz = 500.0\ndevice = \"hisrig-can:{}\"\n[safety]\nfeedback_timeout_s = 0.1\n",
+            iface()
+        ),
+    )
+    .unwrap();
+    // iproute2's ip where the PATH has it, else busybox's (the guest has both).
+    let link = |state: &str| {
+        let ok = ["ip", "/usr/sbin/ip", "/sbin/ip", "/bin/ip"]
+            .iter()
+            .any(|ip| {
+                Command::new(ip)
+                    .args(["link", "set", &iface(), state])
+                    .status()
+                    .is_ok_and(|s| s.success())
+            })
+            || Command::new("busybox")
+                .args(["ip", "link", "set", &iface(), state])
+                .status()
+                .is_ok_and(|s| s.success());
+        assert!(ok, "ip link set {} {state}", iface());
+    };
+    let mut last = String::new();
+    for attempt in 1..=3 {
+        let _sim = Simdev::start(Some(WIDE_WATCHDOGS));
+        {
+            let mut dev = controller();
+            wait_until(&mut dev, None, 20.0, |m| m.status.is_some())
+                .expect("the simulated device reports its status after start");
+        }
+        let out = dir.join(format!("run{attempt}"));
+        let child = Command::new(hisrig_bin())
+            .args(["sweep", "--config"])
+            .arg(&rig)
+            .args([
+                "--motion", "roll", "--freqs", "1", "--cycles", "20", "--out",
+            ])
+            .arg(&out)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("hisrig sweep starts");
+        // Arming takes well under a second natively; the guest is far slower.
+        let started = clock::now_s();
+        while clock::now_s() - started < 8.0 {
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        link("down");
+        let o = child.wait_with_output().expect("hisrig sweep ends");
+        link("up");
+        last = format!(
+            "{}\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let first_fault = last
+            .lines()
+            .find(|l| l.starts_with("fault at "))
+            .unwrap_or("")
+            .to_string();
+        if !first_fault.contains("bus down") && guest_stalled(&last) {
+            eprintln!("attempt {attempt}: the guest stalled before the unplug:\n{last}");
+            continue;
+        }
+        assert_eq!(o.status.code(), Some(4), "{last}");
+        assert!(
+            first_fault.contains("bus down"),
+            "first fault: {first_fault}\n{last}"
+        );
+        let events = std::fs::read_to_string(out.join("events.csv")).expect("events.csv");
+        assert!(events.contains("bus down"), "{events}");
+        assert!(out.join("run.mcap").exists());
+        std::fs::remove_dir_all(&dir).ok();
+        return;
+    }
+    panic!("three unplugged sweeps stalled first; the last:\n{last}");
 }

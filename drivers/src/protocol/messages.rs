@@ -4,6 +4,7 @@
 use super::catalog::*;
 use super::codec::{DecodeError, EncodeError, FrameReader, FrameWriter};
 use super::frame::Frame;
+pub use crate::device::{ControllerState, DeviceFaults, DeviceState};
 
 /// Which of the prototype's two actuators.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -55,19 +56,6 @@ impl CommandCode {
     }
 }
 
-/// The device's own state machine.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DeviceState {
-    /// Actuators off (or holding zero), accepting enable.
-    Disabled = 0,
-    /// Following setpoints.
-    Enabled = 1,
-    /// A fault is latched; see the fault bits.
-    Fault = 2,
-    /// Emergency-stopped; latched until cleared.
-    EStop = 3,
-}
-
 impl DeviceState {
     fn from_raw(raw: i64) -> Option<DeviceState> {
         Some(match raw {
@@ -78,74 +66,6 @@ impl DeviceState {
             _ => return None,
         })
     }
-}
-
-/// Device fault bits (STATUS.faults).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
-pub struct DeviceFaults(pub u16);
-
-impl DeviceFaults {
-    /// No valid setpoint within the device watchdog time.
-    pub const WATCHDOG: u16 = 1 << 0;
-    /// Left actuator reached a travel limit.
-    pub const TRAVEL_LIMIT_LEFT: u16 = 1 << 1;
-    /// Right actuator reached a travel limit.
-    pub const TRAVEL_LIMIT_RIGHT: u16 = 1 << 2;
-    /// E-stop commanded.
-    pub const ESTOP: u16 = 1 << 3;
-    /// Left load cell above its range.
-    pub const FORCE_OVERLOAD_LEFT: u16 = 1 << 4;
-    /// Right load cell above its range.
-    pub const FORCE_OVERLOAD_RIGHT: u16 = 1 << 5;
-    /// Controller heartbeat lost while enabled.
-    pub const HEARTBEAT_LOST: u16 = 1 << 6;
-    /// The HIS reached a physical limit (accumulator empty, cavitation).
-    pub const HYDRAULIC_LIMIT: u16 = 1 << 7;
-    /// Internal error of the device.
-    pub const INTERNAL: u16 = 1 << 8;
-
-    /// Names of the bits, for reports.
-    pub const NAMES: [(u16, &'static str); 9] = [
-        (Self::WATCHDOG, "setpoint watchdog"),
-        (Self::TRAVEL_LIMIT_LEFT, "left travel limit"),
-        (Self::TRAVEL_LIMIT_RIGHT, "right travel limit"),
-        (Self::ESTOP, "e-stop"),
-        (Self::FORCE_OVERLOAD_LEFT, "left force overload"),
-        (Self::FORCE_OVERLOAD_RIGHT, "right force overload"),
-        (Self::HEARTBEAT_LOST, "controller heartbeat lost"),
-        (Self::HYDRAULIC_LIMIT, "hydraulic limit"),
-        (Self::INTERNAL, "internal error"),
-    ];
-
-    /// True when `bit` is set.
-    pub fn has(self, bit: u16) -> bool {
-        self.0 & bit != 0
-    }
-
-    /// Names of the set bits.
-    pub fn names(self) -> impl Iterator<Item = &'static str> {
-        Self::NAMES
-            .into_iter()
-            .filter(move |(b, _)| self.0 & b != 0)
-            .map(|(_, n)| n)
-    }
-}
-
-/// Controller run state, as the heartbeat reports it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ControllerState {
-    /// Not running.
-    Idle = 0,
-    /// Pre-run checks passed, ready.
-    Armed = 1,
-    /// Streaming setpoints.
-    Running = 2,
-    /// Safe stop in progress.
-    Stopping = 3,
-    /// Fault latched.
-    Fault = 4,
-    /// E-stop.
-    EStop = 5,
 }
 
 impl ControllerState {

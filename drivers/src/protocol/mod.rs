@@ -1,5 +1,6 @@
-//! The rig's CAN protocol: message catalog, E2E protection, encoding and decoding,
-//! the DBC export and the bus-load computation. No I/O.
+//! The hisrig CAN protocol: message catalog, E2E protection, encoding and
+//! decoding, the DBC export and the bus-load computation. No I/O: the device that
+//! speaks it over a transport is `crate::hisrig_can::HisrigCanDevice`.
 
 pub mod busload;
 pub mod catalog;

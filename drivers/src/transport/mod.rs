@@ -25,7 +25,7 @@ pub enum BusEvent {
     /// A classical data frame with an 11-bit identifier.
     Frame(Received),
     /// A bus error reported by the controller (error frame).
-    Error(String),
+    Error(BusError),
     /// A frame outside the rig's protocol (extended id, remote frame, CAN FD):
     /// reported so it can be counted, never decoded.
     Foreign {
@@ -34,8 +34,27 @@ pub enum BusEvent {
     },
 }
 
+/// What an error frame says, as far as the controller acts on it. Plain data, so
+/// a real-time loop can take it without allocating.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BusError {
+    /// The controller went bus-off.
+    BusOff,
+    /// An error counter passed the error-passive level (127).
+    Passive,
+    /// An error counter passed the warning level (96).
+    Warning,
+    /// The controller is error-active again.
+    Active,
+    /// The controller restarted after bus-off.
+    Restarted,
+    /// Any other bus error (no acknowledgement, protocol violation, arbitration
+    /// lost, transceiver, ...): counted.
+    Other,
+}
+
 /// Why a frame was not sent.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum SendError {
     /// The transmit queue is full: the frame was dropped. Not fatal; count it.
     #[error("transmit queue full, frame dropped")]
@@ -43,20 +62,34 @@ pub enum SendError {
     /// The other end is gone.
     #[error("bus closed")]
     Closed,
-    /// Any other I/O failure.
-    #[error("send failed: {0}")]
-    Io(String),
+    /// The interface is down or gone (ENETDOWN, ENODEV, ENXIO).
+    #[error("bus down")]
+    Down,
+    /// The frame cannot be put on this bus (an identifier or payload it cannot carry).
+    #[error("frame not representable on this bus")]
+    Invalid,
+    /// Any other failure of the operating system (errno).
+    #[error("send failed (os error {0})")]
+    Io(i32),
 }
 
 /// Why receiving failed (as opposed to nothing being pending).
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum RecvError {
     /// The other end is gone.
     #[error("bus closed")]
     Closed,
-    /// Any other I/O failure.
-    #[error("receive failed: {0}")]
-    Io(String),
+    /// The interface is down or gone (ENETDOWN, ENODEV, ENXIO).
+    #[error("bus down")]
+    Down,
+    /// Any other failure of the operating system (errno).
+    #[error("receive failed (os error {0})")]
+    Io(i32),
+}
+
+/// True for the errno values that mean the interface is down or gone.
+pub fn errno_is_down(errno: Option<i32>) -> bool {
+    matches!(errno, Some(libc::ENETDOWN | libc::ENODEV | libc::ENXIO))
 }
 
 /// A bus endpoint.

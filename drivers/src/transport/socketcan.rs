@@ -11,7 +11,7 @@ use socketcan::{
     CanFrame, CanSocket, EmbeddedFrame, Frame as _, Socket, SocketOptions, StandardId,
 };
 
-use super::{BusEvent, Received, RecvError, SendError, Transport};
+use super::{errno_is_down, BusError, BusEvent, Received, RecvError, SendError, Transport};
 use crate::protocol::Frame;
 
 /// Why a SocketCAN interface could not be opened.
@@ -85,8 +85,55 @@ impl SocketCanTransport {
                 socketcan::Id::Extended(_) => BusEvent::Foreign { raw_id: d.raw_id() },
             },
             CanFrame::Remote(r) => BusEvent::Foreign { raw_id: r.raw_id() },
-            CanFrame::Error(e) => BusEvent::Error(e.into_error().to_string()),
+            CanFrame::Error(e) => BusEvent::Error(bus_error(&e)),
         }
+    }
+}
+
+/// What the controller acts on in an error frame, from its raw class bits and
+/// controller byte (linux/can/error.h).
+fn bus_error(e: &socketcan::CanErrorFrame) -> BusError {
+    const CAN_ERR_CRTL: u32 = 0x004;
+    const CAN_ERR_BUSOFF: u32 = 0x040;
+    const CAN_ERR_RESTARTED: u32 = 0x100;
+    const CRTL_WARNING: u8 = 0x04 | 0x08;
+    const CRTL_PASSIVE: u8 = 0x10 | 0x20;
+    const CRTL_ACTIVE: u8 = 0x40;
+    let bits = e.error_bits();
+    let crtl = e.data().get(1).copied().unwrap_or(0);
+    if bits & CAN_ERR_BUSOFF != 0 {
+        BusError::BusOff
+    } else if bits & CAN_ERR_RESTARTED != 0 {
+        BusError::Restarted
+    } else if bits & CAN_ERR_CRTL != 0 && crtl & CRTL_PASSIVE != 0 {
+        BusError::Passive
+    } else if bits & CAN_ERR_CRTL != 0 && crtl & CRTL_WARNING != 0 {
+        BusError::Warning
+    } else if bits & CAN_ERR_CRTL != 0 && crtl & CRTL_ACTIVE != 0 {
+        BusError::Active
+    } else {
+        BusError::Other
+    }
+}
+
+/// The send error of an OS error.
+fn send_error(e: &std::io::Error) -> SendError {
+    // ENOBUFS: the interface's tx queue is full; EAGAIN: the socket's.
+    if e.kind() == ErrorKind::WouldBlock || e.raw_os_error() == Some(libc::ENOBUFS) {
+        SendError::QueueFull
+    } else if errno_is_down(e.raw_os_error()) {
+        SendError::Down
+    } else {
+        SendError::Io(e.raw_os_error().unwrap_or(0))
+    }
+}
+
+/// The receive error of an OS error.
+fn recv_error(e: &std::io::Error) -> RecvError {
+    if errno_is_down(e.raw_os_error()) {
+        RecvError::Down
+    } else {
+        RecvError::Io(e.raw_os_error().unwrap_or(0))
     }
 }
 
@@ -106,20 +153,9 @@ pub fn kernel_support() -> std::io::Result<()> {
 
 impl Transport for SocketCanTransport {
     fn send(&mut self, frame: &Frame) -> Result<(), SendError> {
-        let id = StandardId::new(frame.id())
-            .ok_or_else(|| SendError::Io(format!("id 0x{:X} not 11-bit", frame.id())))?;
-        let data = socketcan::CanDataFrame::new(id, frame.data())
-            .ok_or_else(|| SendError::Io("payload longer than 8 bytes".into()))?;
-        match self.socket.write_frame(&data) {
-            Ok(()) => Ok(()),
-            // ENOBUFS: the interface's tx queue is full; EAGAIN: the socket's.
-            Err(e)
-                if e.kind() == ErrorKind::WouldBlock || e.raw_os_error() == Some(libc::ENOBUFS) =>
-            {
-                Err(SendError::QueueFull)
-            }
-            Err(e) => Err(SendError::Io(e.to_string())),
-        }
+        let id = StandardId::new(frame.id()).ok_or(SendError::Invalid)?;
+        let data = socketcan::CanDataFrame::new(id, frame.data()).ok_or(SendError::Invalid)?;
+        self.socket.write_frame(&data).map_err(|e| send_error(&e))
     }
 
     fn try_recv(&mut self) -> Result<Option<BusEvent>, RecvError> {
@@ -128,7 +164,7 @@ impl Transport for SocketCanTransport {
             Err(e) if e.kind() == ErrorKind::WouldBlock || e.kind() == ErrorKind::Interrupted => {
                 Ok(None)
             }
-            Err(e) => Err(RecvError::Io(e.to_string())),
+            Err(e) => Err(recv_error(&e)),
         }
     }
 
@@ -149,7 +185,7 @@ impl Transport for SocketCanTransport {
             if e.kind() == ErrorKind::Interrupted {
                 return Ok(None);
             }
-            return Err(RecvError::Io(e.to_string()));
+            return Err(recv_error(&e));
         }
         self.try_recv()
     }

@@ -7,9 +7,9 @@ use hisrig_model::his::{HisModel, HisParams};
 use hisrig_model::signals::Motion;
 use hisrig_model::Strokes;
 
-use super::log::measured_at_s;
-use crate::record::Sample;
-use crate::sweep::program::{Part, Program};
+use crate::programs::sweep::excitation::{Part, Program};
+use hisrig_runtime::record::log::measured_at_s;
+use hisrig_runtime::record::Sample;
 
 /// Analysis points per octave of a chirp.
 pub const CHIRP_POINTS_PER_OCTAVE: f64 = 3.0;

@@ -7,8 +7,8 @@ use hisrig_model::characterise::CycleCharacteristics;
 use hisrig_model::signals::Motion;
 
 use super::analysis::{Analysed, Characterisation, CYLINDERS};
-use super::log::RunLog;
 use crate::plot::{write_png, Panel, Series};
+use hisrig_runtime::record::log::RunLog;
 
 /// Writes `hysteresis.png`, `dynamic_stiffness.png` and `timing.png` into `dir`.
 pub fn write_all(dir: &Path, log: &RunLog, ch: &Characterisation) -> anyhow::Result<()> {
@@ -150,7 +150,7 @@ fn dynamic_stiffness(dir: &Path, ch: &Characterisation) -> anyhow::Result<()> {
 }
 
 /// Per-second figures of a timing quantity: (second, max, p99) over each second.
-fn per_second(log: &RunLog, pick: fn(&crate::record::Sample) -> f64) -> [Vec<f64>; 3] {
+fn per_second(log: &RunLog, pick: fn(&hisrig_runtime::record::Sample) -> f64) -> [Vec<f64>; 3] {
     let [mut t, mut max, mut p99] = [Vec::new(), Vec::new(), Vec::new()];
     let mut bucket: Vec<f64> = Vec::new();
     let mut second = f64::NAN;
@@ -182,7 +182,7 @@ fn per_second(log: &RunLog, pick: fn(&crate::record::Sample) -> f64) -> [Vec<f64
 }
 
 /// The fraction of cycles beyond each value, as log10 (the latency tail).
-fn tail(log: &RunLog, pick: fn(&crate::record::Sample) -> f64) -> (Vec<f64>, Vec<f64>) {
+fn tail(log: &RunLog, pick: fn(&hisrig_runtime::record::Sample) -> f64) -> (Vec<f64>, Vec<f64>) {
     let mut v: Vec<f64> = log
         .rows
         .iter()
@@ -207,8 +207,9 @@ fn tail(log: &RunLog, pick: fn(&crate::record::Sample) -> f64) -> (Vec<f64>, Vec
 }
 
 fn timing(dir: &Path, log: &RunLog) -> anyhow::Result<()> {
-    let wake = |r: &crate::record::Sample| r.wake_latency_s;
-    let compute = |r: &crate::record::Sample| if r.cycle > 0 { r.compute_s } else { f64::NAN };
+    let wake = |r: &hisrig_runtime::record::Sample| r.wake_latency_s;
+    let compute =
+        |r: &hisrig_runtime::record::Sample| if r.cycle > 0 { r.compute_s } else { f64::NAN };
     let [tw, wmax, wp99] = per_second(log, wake);
     let [tc, cmax, cp99] = per_second(log, compute);
     let (xw, yw) = tail(log, wake);

@@ -5,18 +5,16 @@
 pub mod analysis;
 mod figures;
 mod files;
-pub mod log;
 pub mod timing;
 
 use std::path::{Path, PathBuf};
 
 use hisrig_model::his::HisParams;
+use hisrig_runtime::config::RigConfig;
+pub use hisrig_runtime::record::log::RunLog;
 
-use crate::cli::CliError;
-use crate::sweep::program::Program;
-use crate::sweep::RigConfig;
+use crate::programs::sweep::Program;
 pub use analysis::Characterisation;
-pub use log::RunLog;
 pub use timing::TimingSummary;
 
 /// Everything the report says about one run.
@@ -192,34 +190,4 @@ pub fn print_events(r: &Report) {
     for n in &r.notes {
         println!("note: {n}");
     }
-}
-
-/// `hisrig report RUN.mcap [--out DIR]`: the report next to the recording by default.
-pub fn command(mcap: &Path, out: Option<&Path>) -> Result<(), CliError> {
-    if !mcap.is_file() {
-        return Err(CliError::Usage(format!(
-            "RUN.mcap = {}: no such file",
-            mcap.display()
-        )));
-    }
-    let out = out.map(Path::to_path_buf).unwrap_or_else(|| {
-        mcap.parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
-    });
-    let log = RunLog::read(mcap).map_err(|e| match e {
-        log::LogError::NotARecording { .. } => CliError::Usage(e.to_string()),
-        _ => CliError::Failed(e.into()),
-    })?;
-    // A hardware-in-the-loop run has its own report.
-    if log.metadata.contains_key(crate::hil::METADATA) {
-        let r = crate::hil::report::write(mcap, &log, &out).map_err(CliError::Failed)?;
-        crate::hil::report::print(&r);
-        println!("report: {}", out.join("report.md").display());
-        return Ok(());
-    }
-    let report = write_log(mcap, log, &out).map_err(CliError::Failed)?;
-    print_summary(&report);
-    println!("report: {}", out.join("report.md").display());
-    Ok(())
 }

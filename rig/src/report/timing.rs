@@ -1,7 +1,7 @@
 //! The loop-timing and communication summary of a recorded run.
 
-use crate::record::Sample;
-use crate::rt::stats::{Histogram, Summary};
+use hisrig_runtime::record::Sample;
+use hisrig_runtime::rt::stats::{Histogram, Summary};
 
 /// How the loop kept time and what the bus and the recorder lost.
 #[derive(Debug, Clone, Default, PartialEq)]

@@ -154,6 +154,7 @@ impl FakeDevice {
         self.obs.link = LinkCounters {
             crc_errors: self.crc_total,
             sequence_errors: self.seq_total,
+            ..LinkCounters::default()
         };
         self.slow_phase = (self.slow_phase + 1) % STATUS_EVERY;
         if self.slow_phase == 0 && !inj.silent_status {

@@ -1,0 +1,207 @@
+//! `hisrig sweep`: the product's main job, a roll/heave characterisation of an HIS
+//! prototype on the rig or on the simulated device, through the real-time loop and
+//! the safety layer, recorded to MCAP.
+
+use std::path::PathBuf;
+use std::sync::atomic::Ordering;
+
+use clap::Args as ClapArgs;
+use hisrig_drivers::hpu::HpuSnapshot;
+use hisrig_runtime::config::RigConfig;
+use hisrig_runtime::record::topics;
+use hisrig_runtime::session::{Finished, Session, SessionOptions};
+use hisrig_runtime::task::Shared;
+
+use crate::exit::{self, CommandError};
+use crate::programs::sweep::{Program, SweepProgram};
+use crate::report;
+use crate::run_dir;
+
+/// Arguments of `hisrig sweep`; each overrides the rig config.
+#[derive(Debug, Clone, ClapArgs)]
+#[command(allow_negative_numbers = true)]
+pub struct Args {
+    /// Rig config (TOML: [rig], [sweep], [safety], [simdev], [his]) [default: built-in defaults].
+    #[arg(long, value_name = "RIG.toml")]
+    pub config: Option<PathBuf>,
+    /// sim (in-process simulated device) or hisrig-can:IFACE (e.g. hisrig-can:vcan0;
+    /// can:IFACE is the same).
+    #[arg(long, value_name = "sim|can:IFACE")]
+    pub device: Option<String>,
+    /// roll, heave or both [default: both].
+    #[arg(long, value_name = "roll|heave|both")]
+    pub motion: Option<String>,
+    /// Stroke amplitude (mm, peak) [default: 2].
+    #[arg(long, value_name = "MM")]
+    pub amplitude_mm: Option<f64>,
+    /// Stepped-sine frequencies, comma-separated (Hz) [default: 0.5,1,2,4,8].
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "LIST",
+        conflicts_with = "chirp"
+    )]
+    pub freqs: Option<Vec<f64>>,
+    /// A logarithmic chirp instead: F0:F1:DURATION (Hz, Hz, s).
+    #[arg(long, value_name = "F0:F1:DURATION")]
+    pub chirp: Option<String>,
+    /// Full-amplitude cycles per frequency [default: 5].
+    #[arg(long, value_name = "N")]
+    pub cycles: Option<u32>,
+    /// Loop rate (Hz) [default: 1000].
+    #[arg(long, value_name = "HZ")]
+    pub rate_hz: Option<f64>,
+    /// Run folder to create (must not exist or be empty) [default: runs/sweep-<time>].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+/// Prints the loop's summary: outcome, scheduling, timing, overruns and what was
+/// recorded (shared with `hisrig hil`).
+pub fn print_run<P>(rate_hz: f64, f: &Finished<P>) {
+    println!(
+        "run: {:?} after {} cycles at {rate_hz} Hz",
+        f.outcome, f.report.cycles
+    );
+    println!(
+        "loop: SCHED_FIFO {}, memory locked {}, CPU {}",
+        f.setup.fifo,
+        f.setup.memory_locked,
+        f.setup.pinned_cpu.map_or("-".into(), |c| c.to_string())
+    );
+    println!("wake-up latency: {}", f.report.wake_latency);
+    println!("compute time:    {}", f.report.compute);
+    println!("overruns: {}", f.report.overruns);
+    println!(
+        "recorded {} samples and {} events to {} ({} dropped)",
+        f.record.samples_written,
+        f.record.events_written,
+        f.record.path.display(),
+        f.dropped
+    );
+}
+
+/// The effective config: the file (or defaults) with the command line on top.
+pub fn effective_config(args: &Args) -> Result<RigConfig, CommandError> {
+    let mut cfg = match &args.config {
+        Some(p) => RigConfig::load(p).map_err(|e| CommandError::Usage(e.0))?,
+        None => RigConfig::default(),
+    };
+    if let Some(d) = &args.device {
+        cfg.rig.device = d
+            .parse()
+            .map_err(|e| CommandError::Usage(format!("--device = {e}")))?;
+    }
+    if let Some(m) = &args.motion {
+        cfg.sweep.motion = m.clone();
+    }
+    if let Some(a) = args.amplitude_mm {
+        cfg.sweep.amplitude_mm = a;
+    }
+    if let Some(f) = &args.freqs {
+        cfg.sweep.freqs_hz = f.clone();
+        cfg.sweep.chirp = None;
+    }
+    if let Some(c) = &args.chirp {
+        cfg.sweep.chirp = Some(c.clone());
+    }
+    if let Some(n) = args.cycles {
+        cfg.sweep.cycles = n;
+    }
+    if let Some(r) = args.rate_hz {
+        cfg.rig.rate_hz = r;
+    }
+    cfg.validate().map_err(|e| CommandError::Usage(e.0))?;
+    Ok(cfg)
+}
+
+/// Checks the program against the safety envelope before anything moves.
+fn check_program(cfg: &RigConfig, program: &Program) -> Result<(), CommandError> {
+    let (z, v, a) = program.extremes(cfg.rig.rate_hz);
+    for (side, l) in [("left", &cfg.safety.left), ("right", &cfg.safety.right)] {
+        let checks = [
+            ("stroke_m", z, l.stroke_m, "m"),
+            ("velocity_m_s", v, l.velocity_m_s, "m/s"),
+            ("acceleration_m_s2", a, l.acceleration_m_s2, "m/s^2"),
+        ];
+        for (key, need, limit, unit) in checks {
+            if need > limit {
+                return Err(CommandError::Usage(format!(
+                    "the sweep needs {need:.4} {unit} but safety.{side}.{key} = {limit}: lower sweep.amplitude_mm \
+                     or the highest frequency, or raise the limit (nothing moved)"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Runs the command.
+pub fn command(args: &Args) -> Result<(), CommandError> {
+    let cfg = effective_config(args)?;
+    let program = Program::from_section(&cfg.sweep).map_err(|e| CommandError::Usage(e.0))?;
+    check_program(&cfg, &program)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| run_dir::default_path("sweep"));
+    run_dir::check_usable(&out).map_err(|e| CommandError::Usage(e.to_string()))?;
+    let rate_hz = cfg.rig.rate_hz;
+    let session = Session::open(&cfg, &out, SessionOptions::default())?;
+    let mcap_path = session.mcap_path().to_path_buf();
+    let duration_s = program.duration_s();
+    let program = SweepProgram::new(program, rate_hz);
+    let display = program.display();
+    let hpu = session.hpu_shared();
+    let status = move |shared: &Shared| {
+        let motion = topics::motion_name(display.motion.load(Ordering::Relaxed));
+        let freq = f64::from_bits(display.freq_bits.load(Ordering::Relaxed));
+        let state = shared.state.load(Ordering::Relaxed);
+        // The display thread reads the same hand-over as the loop (it never blocks it).
+        let hpu = hpu
+            .as_ref()
+            .and_then(|h| h.read())
+            .map_or(String::new(), |h| {
+                format!(", HPU {:.1} MPa", h.status.supply_pressure_pa / 1e6)
+            });
+        format!(
+            "{motion} {freq} Hz ({}{hpu})",
+            topics::run_state_name(state)
+        )
+    };
+    let finished = session.run(program, duration_s, &status)?;
+    if let Some(h) = &finished.hpu {
+        print_hpu(&cfg, h.as_ref());
+    }
+    print_run(rate_hz, &finished);
+    match report::write(&mcap_path, &out) {
+        Ok(r) => {
+            report::print_characterisation(&r);
+            report::print_events(&r);
+            println!("report: {}", out.join("report.md").display());
+        }
+        // The run and its recording stand without the report: say so, keep the exit code.
+        Err(e) => eprintln!(
+            "warning: no report written ({e:#}); retry with `hisrig report {}`",
+            mcap_path.display()
+        ),
+    }
+    println!("run folder: {}", out.display());
+    exit::outcome_result(finished.outcome)
+}
+
+/// Prints the HPU poller's last word.
+fn print_hpu(cfg: &RigConfig, last: Option<&HpuSnapshot>) {
+    match last {
+        Some(h) => println!(
+            "HPU: {} polls answered, {} failed; last: pump {}, supply {:.2} MPa, alarms 0x{:04X}, interlock {}",
+            h.polls_ok,
+            h.polls_failed,
+            h.status.pump.name(),
+            h.status.supply_pressure_pa / 1e6,
+            h.status.alarms,
+            if h.status.interlock_closed() { "closed" } else { "open" }
+        ),
+        None => println!("HPU: no status received from {}", cfg.hpu.port),
+    }
+}
