@@ -642,10 +642,11 @@ fn the_hil_crosswind_runs_over_can_against_simdev() {
             tracking < 0.1,
             "tracking RMS error ratio {tracking}\n{last}"
         );
+        // The recording names the device in its one canonical spelling.
         assert_eq!(
             hil.pointer("/hil/device").and_then(|d| d.as_str()),
-            Some(device.as_str()),
-            "{hil}"
+            Some(format!("hisrig-can:{}", iface()).as_str()),
+            "{hil} (asked for {device})"
         );
         assert!(out.join("run.mcap").is_file(), "run.mcap missing");
         let _ = std::fs::remove_dir_all(&dir);
