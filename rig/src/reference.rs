@@ -8,7 +8,10 @@
 use std::fmt::Write as _;
 
 use hisrig_runtime::config::RigConfig;
-use hisrig_runtime::record::topics::{self, FieldType, Topic};
+use hisrig_runtime::record::topics::{self, FieldType, TopicInfo};
+use hisrig_runtime::record::ProgramTopics;
+
+use crate::programs::hil::HilState;
 
 use crate::exit::ExitStatus;
 
@@ -46,11 +49,11 @@ fn type_name(t: FieldType) -> &'static str {
     }
 }
 
-fn topic_md(s: &mut String, t: &Topic, when: &str) {
-    let _ = writeln!(s, "### `{}`{when}\n", t.topic);
+fn topic_md(s: &mut String, t: &TopicInfo, when: &str) {
+    let _ = writeln!(s, "### `{}`{when}\n", t.name);
     let _ = writeln!(s, "{} (schema `{}`).\n", t.description, t.schema_name);
     s.push_str("| field | type | meaning |\n|---|---|---|\n");
-    for f in t.fields {
+    for f in &t.fields {
         let _ = writeln!(
             s,
             "| `{}` | {} | {} |",
@@ -65,11 +68,13 @@ fn topic_md(s: &mut String, t: &Topic, when: &str) {
 /// Every recorded topic with its fields.
 pub fn topics_md() -> String {
     let mut s = String::from(HEADER);
-    for t in topics::TOPICS.iter() {
-        topic_md(&mut s, t, "");
+    for t in topics::core() {
+        topic_md(&mut s, &t, "");
     }
-    topic_md(&mut s, &topics::HPU, " (only with `[hpu] enabled`)");
-    topic_md(&mut s, &topics::HIL, " (`hisrig hil` only)");
+    topic_md(&mut s, &topics::hpu(), " (only with `[hpu] enabled`)");
+    for t in HilState::topics() {
+        topic_md(&mut s, &t, " (`hisrig hil` only)");
+    }
     s.trim_end().to_string() + "\n"
 }
 

@@ -31,7 +31,7 @@ pub struct Lockstep<P: TestProgram> {
     task: RigTask<P>,
     sim: SimDevice,
     port: MemoryPort,
-    queue: RecorderQueue,
+    queue: RecorderQueue<P::Topics>,
     frames: Vec<Frame>,
     timing: CycleTiming,
     /// The next tick's deadline, in periods.
@@ -44,7 +44,7 @@ pub struct Lockstep<P: TestProgram> {
     sim_t_s: f64,
     done: bool,
     /// Every sample recorded so far, in cycle order.
-    pub samples: Vec<Sample>,
+    pub samples: Vec<Sample<P::Topics>>,
     /// Every event recorded so far.
     pub events: Vec<Event>,
 }

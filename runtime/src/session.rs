@@ -15,7 +15,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::config::RigConfig;
 use crate::device::{self, OpenDevice};
-use crate::record::{self, RecordSummary, RecorderConfig, RecorderProducer, RecorderThread};
+use crate::record::{
+    self, ProgramTopics, RecordSummary, RecorderConfig, RecorderProducer, RecorderThread,
+};
 use crate::rt::cycle::{self, LoopReport};
 use crate::rt::sched::{self, RtSetup};
 use crate::task::{Outcome, RigTask, Shared, TestProgram};
@@ -29,17 +31,16 @@ pub struct SessionOptions {
     /// A request the envelope would shape is a fault (programs whose motion is
     /// the experiment: hardware in the loop).
     pub strict_envelope: bool,
-    /// Record the hardware-in-the-loop topic `/hil/state`.
-    pub hil_topic: bool,
 }
 
-/// An open session: device, supervisor, HPU poller and recorder, ready to run.
-pub struct Session {
+/// An open session: device, supervisor, HPU poller and recorder (for a program
+/// whose own topics are `X`), ready to run.
+pub struct Session<X: ProgramTopics = ()> {
     cfg: RigConfig,
     supervisor: Supervisor,
     hpu: Option<HpuPoller>,
     device: OpenDevice,
-    producer: RecorderProducer,
+    producer: RecorderProducer<X>,
     recorder: RecorderThread,
     shared: Arc<Shared>,
     mcap: PathBuf,
@@ -63,7 +64,7 @@ pub struct Finished<P> {
     pub hpu: Option<Option<HpuSnapshot>>,
 }
 
-impl Session {
+impl<X: ProgramTopics> Session<X> {
     /// Opens everything for a run of `cfg` in the run folder `out` (created;
     /// `config.toml` and `run.mcap` are written there). Nothing is created when
     /// the supervisor, the HPU or the device cannot be opened.
@@ -71,7 +72,7 @@ impl Session {
         cfg: &RigConfig,
         out: &Path,
         opts: SessionOptions,
-    ) -> Result<Session, RuntimeError> {
+    ) -> Result<Session<X>, RuntimeError> {
         let mut supervisor = Supervisor::new(cfg.safety, 1.0 / cfg.rig.rate_hz)
             .map_err(|e| RuntimeError::Config(e.to_string()))?;
         if opts.strict_envelope {
@@ -134,7 +135,7 @@ impl Session {
     /// with a progress bar over `duration_s` of program time, whose message
     /// `status` writes from the shared atomics. Returns when the run ends: the
     /// recording closed, the device and the HPU poller stopped.
-    pub fn run<P: TestProgram + 'static>(
+    pub fn run<P: TestProgram<Topics = X> + 'static>(
         self,
         program: P,
         duration_s: f64,
@@ -224,11 +225,11 @@ impl Session {
 
 /// Writes `config.toml` into the run folder `out` and starts the recorder on
 /// `out/run.mcap` with the run's metadata.
-fn start_recorder(
+fn start_recorder<X: ProgramTopics>(
     cfg: &RigConfig,
     out: &Path,
     opts: &SessionOptions,
-) -> Result<(RecorderProducer, RecorderThread), RuntimeError> {
+) -> Result<(RecorderProducer<X>, RecorderThread), RuntimeError> {
     let config_toml = toml::to_string(cfg)
         .map_err(|e| RuntimeError::Config(format!("the rig config does not serialise: {e}")))?;
     let path = out.join("config.toml");
@@ -251,9 +252,6 @@ fn start_recorder(
     }
     if cfg.hpu.enabled {
         rec_cfg = rec_cfg.with_hpu();
-    }
-    if opts.hil_topic {
-        rec_cfg = rec_cfg.with_hil();
     }
     Ok(record::start(rec_cfg)?)
 }

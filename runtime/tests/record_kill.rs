@@ -30,7 +30,7 @@ fn child_records_until_killed() {
     let cfg = RecorderConfig::new(&path)
         .with_metadata("hisrig", [("command_line", "record_kill child")])
         .with_metadata("config", [("toml", "[loop]\nrate_hz = 1000\n")]);
-    let (mut tx, _rec) = record::start(cfg).unwrap();
+    let (mut tx, _rec) = record::start::<()>(cfg).unwrap();
     let t0 = Instant::now();
     // Bounded: 30 s if nobody kills us.
     for cycle in 0..30_000 {
@@ -38,7 +38,7 @@ fn child_records_until_killed() {
         if let Some(e) = synth_event(cycle) {
             tx.event(&e);
         }
-        tx.push(&synth(cycle));
+        tx.push(&synth(cycle).sample());
         if cycle == 0 {
             println!("{READY}");
             std::io::stdout().flush().unwrap();

@@ -42,7 +42,7 @@ fn meta<'a>(report: &'a Value, name: &str, key: &str) -> &'a str {
 fn realtime_1khz_for_10_s_drops_nothing_and_reads_back_in_python_and_rust() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
-    let (mut tx, rec) = record::start(config(&path)).unwrap();
+    let (mut tx, rec) = record::start::<()>(config(&path)).unwrap();
     let n: u64 = 10_000;
     let mut events = 0u64;
     let mut push_ns = Vec::with_capacity(n as usize);
@@ -53,7 +53,7 @@ fn realtime_1khz_for_10_s_drops_nothing_and_reads_back_in_python_and_rust() {
             assert!(tx.event(&e), "event queue full at cycle {cycle}");
             events += 1;
         }
-        let s = synth(cycle);
+        let s = synth(cycle).sample();
         let t = Instant::now();
         tx.push(&s);
         push_ns.push(t.elapsed().as_nanos() as u64);
@@ -170,7 +170,7 @@ fn realtime_1khz_for_10_s_drops_nothing_and_reads_back_in_python_and_rust() {
 fn faster_than_real_time_600k_samples_write_rate() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("ten_minutes.mcap");
-    let (mut tx, rec) = record::start(config(&path)).unwrap();
+    let (mut tx, rec) = record::start::<()>(config(&path)).unwrap();
     let n: u64 = 600_000;
     let mut events = 0u64;
     let t0 = Instant::now();
@@ -181,7 +181,7 @@ fn faster_than_real_time_600k_samples_write_rate() {
             }
             events += 1;
         }
-        assert!(tx.push_wait(&synth(cycle)));
+        assert!(tx.push_wait(&synth(cycle).sample()));
     }
     drop(tx);
     let sum = rec.finish().unwrap();
@@ -234,7 +234,7 @@ fn faster_than_real_time_600k_samples_write_rate() {
 fn empty_recording_is_a_valid_file_with_metadata() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("empty.mcap");
-    let (tx, rec) = record::start(config(&path)).unwrap();
+    let (tx, rec) = record::start::<()>(config(&path)).unwrap();
     drop(tx);
     let sum = rec.finish().unwrap();
     assert_eq!(sum.samples_written, 0);

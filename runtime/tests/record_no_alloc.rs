@@ -4,6 +4,7 @@
 
 use std::fmt::Write as _;
 
+use hisrig_runtime::record::topics::{Measured, Setpoint};
 use hisrig_runtime::record::{self, Event, EventKind, RecorderConfig, Sample};
 
 mod allocation {
@@ -19,14 +20,22 @@ fn push_event_and_dropped_do_not_allocate() {
     // Small queues, pushed far faster than real time: both paths (taken, full) run.
     cfg.queue_capacity = 64;
     cfg.event_queue_capacity = 8;
-    let (mut tx, rec) = record::start(cfg).unwrap();
+    let (mut tx, rec) = record::start::<()>(cfg).unwrap();
     let (mut taken, mut refused, mut events) = (0u64, 0u64, 0u64);
     let before = allocation::count();
     for cycle in 0..200_000u64 {
         let t_s = cycle as f64 * 1e-3;
-        let mut s = Sample::unknown(cycle, t_s);
-        s.setpoint_m = [1e-3, -1e-3];
-        s.queue_full_drops = tx.dropped();
+        let mut s = Sample::<()>::at(cycle, t_s);
+        s.setpoint = Setpoint::new(cycle, t_s, [1e-3, -1e-3], [1e-3, -1e-3], [0.0; 2]);
+        s.measured = Measured::new(
+            cycle,
+            t_s,
+            [f64::NAN; 2],
+            [f64::NAN; 2],
+            [f64::NAN; 2],
+            [1e-3, -1e-3],
+        );
+        s.timing.queue_full_drops = tx.dropped();
         if tx.push(&s) {
             taken += 1;
         } else {

@@ -11,13 +11,14 @@ use hisrig_model::vehicle::Vehicle;
 use hisrig_runtime::config::RigConfig;
 use hisrig_runtime::record::log::RunLog;
 use hisrig_runtime::record::topics;
+use hisrig_runtime::record::EventKind;
 use hisrig_runtime::session::{Session, SessionOptions};
 use hisrig_runtime::task::Shared;
 
 use super::sweep;
 use crate::exit::{self, CommandError};
 use crate::programs::hil::program::HilProgram;
-use crate::programs::hil::{kind_name, prediction, report, HilMeta, METADATA};
+use crate::programs::hil::{kind_name, prediction, report, HilMeta, HilState, METADATA};
 use crate::run_dir;
 use crate::scenario::{Scenario, ScenarioFile};
 
@@ -178,9 +179,8 @@ pub fn command(args: &Args) -> Result<(), CommandError> {
     let opts = SessionOptions {
         metadata: vec![(METADATA.to_string(), meta.entries())],
         strict_envelope: true,
-        hil_topic: true,
     };
-    let session = Session::open(&cfg, &out, opts)?;
+    let session = Session::<HilState>::open(&cfg, &out, opts)?;
     let mcap_path = session.mcap_path().to_path_buf();
     let approach_s = cfg.hil.approach_s;
     let name = scenario.name();
@@ -220,7 +220,7 @@ pub fn command(args: &Args) -> Result<(), CommandError> {
             for e in log
                 .events
                 .iter()
-                .filter(|e| e.kind == "fault" || e.kind == "warning")
+                .filter(|e| e.kind == EventKind::Fault || e.kind == EventKind::Warning)
             {
                 println!("{} at {:.3} s: {}", e.kind, e.t_s, e.text);
             }

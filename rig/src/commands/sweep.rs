@@ -147,7 +147,7 @@ pub fn command(args: &Args) -> Result<(), CommandError> {
         .unwrap_or_else(|| run_dir::default_path("sweep"));
     run_dir::check_usable(&out).map_err(|e| CommandError::Usage(e.to_string()))?;
     let rate_hz = cfg.rig.rate_hz;
-    let session = Session::open(&cfg, &out, SessionOptions::default())?;
+    let session = Session::<()>::open(&cfg, &out, SessionOptions::default())?;
     let mcap_path = session.mcap_path().to_path_buf();
     let duration_s = program.duration_s();
     let program = SweepProgram::new(program, rate_hz);

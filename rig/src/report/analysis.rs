@@ -9,7 +9,7 @@ use hisrig_model::Strokes;
 
 use crate::programs::sweep::excitation::{Part, Program};
 use hisrig_runtime::record::log::measured_at_s;
-use hisrig_runtime::record::Sample;
+use hisrig_runtime::record::log::Row;
 
 /// Analysis points per octave of a chirp.
 pub const CHIRP_POINTS_PER_OCTAVE: f64 = 3.0;
@@ -124,14 +124,14 @@ fn windows(program: &Program, dt_s: f64) -> Vec<Window> {
 /// Rows carrying a fresh measurement of `side`: its time of measurement advances
 /// (a row that reused the previous cycle's feedback adds nothing) and the values are
 /// finite.
-fn fresh(rows: &[Sample], side: usize, force: impl Fn(usize) -> f64) -> Vec<usize> {
+fn fresh(rows: &[Row], side: usize, force: impl Fn(usize) -> f64) -> Vec<usize> {
     let mut out = Vec::with_capacity(rows.len());
     let mut last = f64::NEG_INFINITY;
     for (i, r) in rows.iter().enumerate() {
         let t = measured_at_s(r, side);
         if t.is_finite()
             && t > last
-            && r.measured_position_m[side].is_finite()
+            && r.measured.position_m()[side].is_finite()
             && force(i).is_finite()
         {
             out.push(i);
@@ -145,10 +145,10 @@ fn fresh(rows: &[Sample], side: usize, force: impl Fn(usize) -> f64) -> Vec<usiz
 /// velocities from central differences), one step per fresh measurement: the model's
 /// answer to the motion the unit really made. Rows without a fresh measurement hold
 /// the previous force, as the measurement does.
-pub fn model_forces(params: &HisParams, rows: &[Sample]) -> Result<Vec<[f64; 2]>, String> {
+pub fn model_forces(params: &HisParams, rows: &[Row]) -> Result<Vec<[f64; 2]>, String> {
     let mut model = HisModel::new(params).map_err(|e| e.to_string())?;
     let mut out = vec![[f64::NAN; 2]; rows.len()];
-    let idx = fresh(rows, 0, |i| rows[i].measured_position_m[1]);
+    let idx = fresh(rows, 0, |i| rows[i].measured.position_m()[1]);
     if idx.is_empty() {
         return Ok(out);
     }
@@ -159,7 +159,8 @@ pub fn model_forces(params: &HisParams, rows: &[Sample]) -> Result<Vec<[f64; 2]>
         let span = t(b) - t(a);
         let v = |side: usize| {
             if span > 0.0 {
-                (rows[idx[b]].measured_position_m[side] - rows[idx[a]].measured_position_m[side])
+                (rows[idx[b]].measured.position_m()[side]
+                    - rows[idx[a]].measured.position_m()[side])
                     / span
             } else {
                 0.0
@@ -167,8 +168,8 @@ pub fn model_forces(params: &HisParams, rows: &[Sample]) -> Result<Vec<[f64; 2]>
         };
         let r = &rows[idx[k]];
         Strokes {
-            z_l_m: r.measured_position_m[0],
-            z_r_m: r.measured_position_m[1],
+            z_l_m: r.measured.position_m()[0],
+            z_r_m: r.measured.position_m()[1],
             v_l_m_s: v(0),
             v_r_m_s: v(1),
         }
@@ -199,14 +200,14 @@ pub fn model_forces(params: &HisParams, rows: &[Sample]) -> Result<Vec<[f64; 2]>
 /// Characterises one cycle of one side from its fresh measurements (`time_side`: whose
 /// time of measurement to use).
 fn characterise(
-    rows: &[Sample],
+    rows: &[Row],
     force_n: impl Fn(usize) -> f64,
     side: usize,
     time_side: usize,
     freq_hz: f64,
 ) -> Result<CycleCharacteristics, String> {
     let idx = fresh(rows, time_side, |i| {
-        force_n(i) + rows[i].measured_position_m[side]
+        force_n(i) + rows[i].measured.position_m()[side]
     });
     let t: Vec<f64> = idx
         .iter()
@@ -214,7 +215,7 @@ fn characterise(
         .collect();
     let z: Vec<f64> = idx
         .iter()
-        .map(|&i| rows[i].measured_position_m[side])
+        .map(|&i| rows[i].measured.position_m()[side])
         .collect();
     let f: Vec<f64> = idx.iter().map(|&i| -force_n(i)).collect();
     // The analysis takes uneven sampling; a long gap would bias the first harmonic.
@@ -236,7 +237,7 @@ fn characterise(
 pub fn analyse(
     program: &Program,
     params: &HisParams,
-    rows: &[Sample],
+    rows: &[Row],
     rate_hz: f64,
 ) -> Result<Characterisation, String> {
     let model_force_n = model_forces(params, rows)?;
@@ -247,16 +248,16 @@ pub fn analyse(
         let sel: Vec<usize> = (0..rows.len())
             .filter(|&i| {
                 let r = &rows[i];
-                r.segment == w.segment
-                    && r.motion != 0
-                    && r.segment_t_s >= w.from_s - 1e-9
-                    && r.segment_t_s <= w.to_s + 1e-9
+                r.state.segment == w.segment
+                    && r.state.motion != 0
+                    && r.state.segment_t_s >= w.from_s - 1e-9
+                    && r.state.segment_t_s <= w.to_s + 1e-9
             })
             .collect();
         let covered = match (sel.first(), sel.last()) {
             (Some(&a), Some(&b)) => {
-                rows[a].segment_t_s <= w.from_s + dt + 1e-9
-                    && rows[b].segment_t_s >= w.to_s - dt - 1e-9
+                rows[a].state.segment_t_s <= w.from_s + dt + 1e-9
+                    && rows[b].state.segment_t_s >= w.to_s - dt - 1e-9
                     && b + 1 - a == sel.len()
             }
             _ => false,
@@ -277,7 +278,7 @@ pub fn analyse(
         let cyc = &rows[range.clone()];
         let mf = &model_force_n[range.clone()];
         let measured =
-            [0, 1].map(|s| characterise(cyc, |i| cyc[i].measured_force_n[s], s, s, w.freq_hz));
+            [0, 1].map(|s| characterise(cyc, |i| cyc[i].measured.force_n()[s], s, s, w.freq_hz));
         let model = [0, 1].map(|s| characterise(cyc, |i| mf[i][s], s, 0, w.freq_hz));
         out.cycles.push(Analysed {
             motion: w.motion,

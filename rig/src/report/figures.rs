@@ -39,14 +39,14 @@ fn hysteresis(dir: &Path, log: &RunLog, ch: &Characterisation) -> anyhow::Result
                 let rows = &log.rows[c.rows.clone()];
                 let x: Vec<f64> = rows
                     .iter()
-                    .map(|r| r.measured_position_m[side] * 1e3)
+                    .map(|r| r.measured.position_m()[side] * 1e3)
                     .collect();
                 series.push(Series {
                     label: format!("{:.3} Hz", c.freq_hz),
                     x: x.clone(),
                     y: rows
                         .iter()
-                        .map(|r| -r.measured_force_n[side] / 1e3)
+                        .map(|r| -r.measured.force_n()[side] / 1e3)
                         .collect(),
                     colour: Some(k),
                     dashed: false,
@@ -150,7 +150,7 @@ fn dynamic_stiffness(dir: &Path, ch: &Characterisation) -> anyhow::Result<()> {
 }
 
 /// Per-second figures of a timing quantity: (second, max, p99) over each second.
-fn per_second(log: &RunLog, pick: fn(&hisrig_runtime::record::Sample) -> f64) -> [Vec<f64>; 3] {
+fn per_second(log: &RunLog, pick: fn(&hisrig_runtime::record::log::Row) -> f64) -> [Vec<f64>; 3] {
     let [mut t, mut max, mut p99] = [Vec::new(), Vec::new(), Vec::new()];
     let mut bucket: Vec<f64> = Vec::new();
     let mut second = f64::NAN;
@@ -167,7 +167,7 @@ fn per_second(log: &RunLog, pick: fn(&hisrig_runtime::record::Sample) -> f64) ->
         bucket.clear();
     };
     for r in &log.rows {
-        let (v, s) = (pick(r), r.t_s.floor());
+        let (v, s) = (pick(r), r.t_s().floor());
         if !(v.is_finite() && s.is_finite()) {
             continue;
         }
@@ -182,7 +182,7 @@ fn per_second(log: &RunLog, pick: fn(&hisrig_runtime::record::Sample) -> f64) ->
 }
 
 /// The fraction of cycles beyond each value, as log10 (the latency tail).
-fn tail(log: &RunLog, pick: fn(&hisrig_runtime::record::Sample) -> f64) -> (Vec<f64>, Vec<f64>) {
+fn tail(log: &RunLog, pick: fn(&hisrig_runtime::record::log::Row) -> f64) -> (Vec<f64>, Vec<f64>) {
     let mut v: Vec<f64> = log
         .rows
         .iter()
@@ -207,9 +207,14 @@ fn tail(log: &RunLog, pick: fn(&hisrig_runtime::record::Sample) -> f64) -> (Vec<
 }
 
 fn timing(dir: &Path, log: &RunLog) -> anyhow::Result<()> {
-    let wake = |r: &hisrig_runtime::record::Sample| r.wake_latency_s;
-    let compute =
-        |r: &hisrig_runtime::record::Sample| if r.cycle > 0 { r.compute_s } else { f64::NAN };
+    let wake = |r: &hisrig_runtime::record::log::Row| r.timing.wake_latency_s;
+    let compute = |r: &hisrig_runtime::record::log::Row| {
+        if r.cycle() > 0 {
+            r.timing.compute_s
+        } else {
+            f64::NAN
+        }
+    };
     let [tw, wmax, wp99] = per_second(log, wake);
     let [tc, cmax, cp99] = per_second(log, compute);
     let (xw, yw) = tail(log, wake);

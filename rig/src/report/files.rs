@@ -94,8 +94,8 @@ fn write_events(path: &Path, r: &Report) -> anyhow::Result<()> {
         w.write_record([
             format!("{:.6}", e.t_s),
             e.cycle.to_string(),
-            e.kind.clone(),
-            e.text.clone(),
+            e.kind.name().to_string(),
+            e.text.as_str().to_string(),
         ])
         .with_context(|| format!("cannot write {}", path.display()))?;
     }
@@ -208,7 +208,7 @@ pub fn markdown(r: &Report) -> String {
                 e.t_s,
                 e.cycle,
                 e.kind,
-                e.text.replace('|', "/")
+                e.text.as_str().replace('|', "/")
             );
         }
     }

@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 use hisrig_model::his::HisParams;
 use hisrig_runtime::config::RigConfig;
 pub use hisrig_runtime::record::log::RunLog;
+use hisrig_runtime::record::EventKind;
 
 use crate::programs::sweep::Program;
 pub use analysis::Characterisation;
@@ -86,7 +87,7 @@ pub fn analyse_log(mcap: &Path, log: RunLog) -> anyhow::Result<Report> {
         .events
         .iter()
         .rev()
-        .find_map(|e| e.text.strip_prefix("run ended: "))
+        .find_map(|e| e.text.as_str().strip_prefix("run ended: "))
         .map_or_else(
             || "unknown: no end-of-run event (the run was killed, or is not a sweep)".to_string(),
             str::to_string,
@@ -172,14 +173,14 @@ pub fn print_characterisation(r: &Report) {
 
 /// Prints the event count, the faults and the report's notes.
 pub fn print_events(r: &Report) {
-    for e in r.log.events.iter().filter(|e| e.kind == "fault") {
+    for e in r.log.events.iter().filter(|e| e.kind == EventKind::Fault) {
         println!("fault at {:.3} s: {}", e.t_s, e.text);
     }
     let faults = r
         .log
         .events
         .iter()
-        .filter(|e| e.kind == "fault" || e.kind == "safe_stop")
+        .filter(|e| e.kind == EventKind::Fault || e.kind == EventKind::SafeStop)
         .count();
     println!(
         "events: {} recorded, {} faults or safe stops; outcome: {}",

@@ -1,6 +1,6 @@
 //! The loop-timing and communication summary of a recorded run.
 
-use hisrig_runtime::record::Sample;
+use hisrig_runtime::record::log::Row;
 use hisrig_runtime::rt::stats::{Histogram, Summary};
 
 /// How the loop kept time and what the bus and the recorder lost.
@@ -31,27 +31,27 @@ pub struct TimingSummary {
 }
 
 /// Summarises `rows` (in cycle order).
-pub fn summarise(rows: &[Sample]) -> TimingSummary {
+pub fn summarise(rows: &[Row]) -> TimingSummary {
     let mut wake = Histogram::default();
     let mut compute = Histogram::default();
     for r in rows {
-        if r.wake_latency_s.is_finite() {
-            wake.record(r.wake_latency_s);
+        if r.timing.wake_latency_s.is_finite() {
+            wake.record(r.timing.wake_latency_s);
         }
         // The first tick reports no compute time yet (0).
-        if r.compute_s.is_finite() && r.cycle > 0 {
-            compute.record(r.compute_s);
+        if r.timing.compute_s.is_finite() && r.cycle() > 0 {
+            compute.record(r.timing.compute_s);
         }
     }
     let last = rows.last().copied();
     let span = match (rows.first(), rows.last()) {
-        (Some(a), Some(b)) => b.cycle - a.cycle + 1,
+        (Some(a), Some(b)) => b.cycle() - a.cycle() + 1,
         _ => 0,
     };
     let mut steps: Vec<f64> = rows
         .windows(2)
-        .filter(|w| w[1].cycle == w[0].cycle + 1)
-        .map(|w| w[1].t_s - w[0].t_s)
+        .filter(|w| w[1].cycle() == w[0].cycle() + 1)
+        .map(|w| w[1].t_s() - w[0].t_s())
         .filter(|d| d.is_finite())
         .collect();
     steps.sort_by(f64::total_cmp);
@@ -60,12 +60,12 @@ pub fn summarise(rows: &[Sample]) -> TimingSummary {
         missing_cycles: span.saturating_sub(rows.len() as u64),
         wake_latency: wake.summary(),
         compute: compute.summary(),
-        overruns: last.map_or(0, |r| r.overruns),
-        rx_accepted: last.map_or(0, |r| r.rx_accepted),
-        rx_refused: last.map_or(0, |r| r.rx_refused),
-        rx_lost: last.map_or(0, |r| r.rx_lost),
-        tx_queue_full: last.map_or(0, |r| r.tx_queue_full),
-        queue_full_drops: last.map_or(0, |r| r.queue_full_drops),
+        overruns: last.map_or(0, |r| r.timing.overruns),
+        rx_accepted: last.map_or(0, |r| r.timing.rx_accepted),
+        rx_refused: last.map_or(0, |r| r.timing.rx_refused),
+        rx_lost: last.map_or(0, |r| r.timing.rx_lost),
+        tx_queue_full: last.map_or(0, |r| r.timing.tx_queue_full),
+        queue_full_drops: last.map_or(0, |r| r.timing.queue_full_drops),
         period_s: steps.get(steps.len() / 2).copied().unwrap_or(f64::NAN),
     }
 }

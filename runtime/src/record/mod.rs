@@ -21,6 +21,7 @@
 
 pub mod log;
 mod sample;
+mod topic;
 pub mod topics;
 mod writer;
 
@@ -31,7 +32,7 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-pub use sample::{Event, EventKind, FixedText, HilSample, Sample, FIXED_TEXT_CAPACITY};
+pub use sample::{Event, EventKind, FixedText, ProgramTopics, Sample, FIXED_TEXT_CAPACITY};
 
 use writer::McapSink;
 
@@ -97,8 +98,6 @@ pub struct RecorderConfig {
     pub run_start_unix_ns: Option<u64>,
     /// Record `/hpu/status` too (the run watches a hydraulic power unit).
     pub hpu: bool,
-    /// Record `/hil/state` too (a hardware-in-the-loop co-simulation).
-    pub hil: bool,
 }
 
 impl RecorderConfig {
@@ -119,14 +118,7 @@ impl RecorderConfig {
             metadata: Vec::new(),
             run_start_unix_ns: None,
             hpu: false,
-            hil: false,
         }
-    }
-
-    /// Records `/hil/state` as well.
-    pub fn with_hil(mut self) -> Self {
-        self.hil = true;
-        self
     }
 
     /// Records `/hpu/status` as well.
@@ -197,17 +189,17 @@ struct Shared {
 }
 
 /// The real-time loop's end of the recorder: allocation-free, lock-free, never blocks.
-pub struct RecorderProducer {
-    samples: rtrb::Producer<Sample>,
+pub struct RecorderProducer<X: ProgramTopics = ()> {
+    samples: rtrb::Producer<Sample<X>>,
     events: rtrb::Producer<Event>,
     shared: Arc<Shared>,
 }
 
-impl RecorderProducer {
+impl<X: ProgramTopics> RecorderProducer<X> {
     /// Queues a sample; false (and counted in [`dropped`](Self::dropped)) when the queue is
     /// full. Never blocks, never allocates.
     #[inline]
-    pub fn push(&mut self, s: &Sample) -> bool {
+    pub fn push(&mut self, s: &Sample<X>) -> bool {
         match self.samples.push(*s) {
             Ok(()) => true,
             Err(_) => {
@@ -252,7 +244,7 @@ impl RecorderProducer {
     /// Queues a sample, waiting (sleeping 100 µs at a time) while the queue is full: for
     /// producers faster than real time (simulation, replay), never for the real-time loop.
     /// False (and counted as dropped) only when the recorder thread has ended.
-    pub fn push_wait(&mut self, s: &Sample) -> bool {
+    pub fn push_wait(&mut self, s: &Sample<X>) -> bool {
         loop {
             if self.samples.push(*s).is_ok() {
                 return true;
@@ -307,14 +299,14 @@ impl Drop for RecorderThread {
 
 /// The consuming end of an in-memory recorder ([`queue`]): what a lockstep test
 /// reads instead of a file.
-pub struct RecorderQueue {
-    samples: rtrb::Consumer<Sample>,
+pub struct RecorderQueue<X: ProgramTopics = ()> {
+    samples: rtrb::Consumer<Sample<X>>,
     events: rtrb::Consumer<Event>,
 }
 
-impl RecorderQueue {
+impl<X: ProgramTopics> RecorderQueue<X> {
     /// Moves every queued sample and event into `samples` and `events`.
-    pub fn drain_into(&mut self, samples: &mut Vec<Sample>, events: &mut Vec<Event>) {
+    pub fn drain_into(&mut self, samples: &mut Vec<Sample<X>>, events: &mut Vec<Event>) {
         while let Ok(s) = self.samples.pop() {
             samples.push(s);
         }
@@ -326,8 +318,11 @@ impl RecorderQueue {
 
 /// A producer whose samples and events go to an in-memory [`RecorderQueue`]
 /// holding `capacity` samples and `event_capacity` events (no file, no thread).
-pub fn queue(capacity: usize, event_capacity: usize) -> (RecorderProducer, RecorderQueue) {
-    let (samples_tx, samples_rx) = rtrb::RingBuffer::<Sample>::new(capacity.max(1));
+pub fn queue<X: ProgramTopics>(
+    capacity: usize,
+    event_capacity: usize,
+) -> (RecorderProducer<X>, RecorderQueue<X>) {
+    let (samples_tx, samples_rx) = rtrb::RingBuffer::<Sample<X>>::new(capacity.max(1));
     let (events_tx, events_rx) = rtrb::RingBuffer::<Event>::new(event_capacity.max(1));
     (
         RecorderProducer {
@@ -344,7 +339,9 @@ pub fn queue(capacity: usize, event_capacity: usize) -> (RecorderProducer, Recor
 
 /// Creates the MCAP file (header, metadata, schemas and channels are written and flushed
 /// before this returns) and starts the recorder thread.
-pub fn start(cfg: RecorderConfig) -> Result<(RecorderProducer, RecorderThread), RecordError> {
+pub fn start<X: ProgramTopics>(
+    cfg: RecorderConfig,
+) -> Result<(RecorderProducer<X>, RecorderThread), RecordError> {
     if cfg.queue_capacity == 0 || cfg.event_queue_capacity == 0 {
         return Err(RecordError::InvalidConfig(
             "queue capacities must be at least 1".into(),
@@ -370,25 +367,23 @@ pub fn start(cfg: RecorderConfig) -> Result<(RecorderProducer, RecorderThread), 
     start_meta.insert("run_start_unix_ns".into(), run_start_unix_ns.to_string());
     start_meta.insert("chunk_interval_s".into(), cfg.chunk_interval_s.to_string());
     start_meta.insert("queue_capacity".into(), cfg.queue_capacity.to_string());
-    let mut topic_list: Vec<&str> = topics::TOPICS.iter().map(|t| t.topic).collect();
+    let mut topic_list: Vec<&str> = topics::core().iter().map(|t| t.name).collect();
     if cfg.hpu {
-        topic_list.push(topics::HPU.topic);
+        topic_list.push(topics::hpu().name);
     }
-    if cfg.hil {
-        topic_list.push(topics::HIL.topic);
-    }
+    let program = X::topics();
+    topic_list.extend(program.iter().map(|t| t.name));
     start_meta.insert("topics".into(), topic_list.join(","));
-    let sink = McapSink::create(
+    let sink = McapSink::<X>::create(
         &cfg.path,
         run_start_unix_ns,
         cfg.chunk_interval_s,
         &cfg.metadata,
         start_meta,
         cfg.hpu,
-        cfg.hil,
     )?;
 
-    let (mut samples_tx, mut samples_rx) = rtrb::RingBuffer::<Sample>::new(cfg.queue_capacity);
+    let (mut samples_tx, mut samples_rx) = rtrb::RingBuffer::<Sample<X>>::new(cfg.queue_capacity);
     let (mut events_tx, mut events_rx) = rtrb::RingBuffer::<Event>::new(cfg.event_queue_capacity);
     // Touch every slot once now, so the loop's first pass through the ring takes no page
     // faults.
@@ -437,9 +432,9 @@ struct RunInfo {
 }
 
 /// The recorder thread: poll, write, flush by interval, close at the end.
-fn run(
-    mut sink: McapSink,
-    mut samples: rtrb::Consumer<Sample>,
+fn run<X: ProgramTopics>(
+    mut sink: McapSink<X>,
+    mut samples: rtrb::Consumer<Sample<X>>,
     mut events: rtrb::Consumer<Event>,
     shared: &Shared,
     info: RunInfo,
@@ -465,7 +460,7 @@ fn run(
             let Ok(s) = samples.pop() else { break };
             // Events up to this sample's time go first, so the file is in time order.
             while let Ok(e) = events.peek() {
-                if e.t_s > s.t_s {
+                if e.t_s > s.t_s() {
                     break;
                 }
                 let e = *e;
@@ -531,12 +526,18 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let mut cfg = RecorderConfig::new(dir.path().join("a.mcap"));
         cfg.queue_capacity = 0;
-        assert!(matches!(start(cfg), Err(RecordError::InvalidConfig(_))));
+        assert!(matches!(
+            start::<()>(cfg),
+            Err(RecordError::InvalidConfig(_))
+        ));
         let mut cfg = RecorderConfig::new(dir.path().join("a.mcap"));
         cfg.chunk_interval_s = f64::NAN;
-        assert!(matches!(start(cfg), Err(RecordError::InvalidConfig(_))));
+        assert!(matches!(
+            start::<()>(cfg),
+            Err(RecordError::InvalidConfig(_))
+        ));
         let cfg = RecorderConfig::new(dir.path().join("no/such/dir/a.mcap"));
-        assert!(matches!(start(cfg), Err(RecordError::Create { .. })));
+        assert!(matches!(start::<()>(cfg), Err(RecordError::Create { .. })));
     }
 
     #[test]
@@ -544,14 +545,11 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let mut cfg = RecorderConfig::new(dir.path().join("full.mcap"));
         cfg.queue_capacity = 4;
-        let (mut tx, rec) = start(cfg).unwrap();
+        let (mut tx, rec) = start::<()>(cfg).unwrap();
         // Pushing far faster than anything can drain: some must be refused and counted.
         let mut refused = 0;
         for cycle in 0..10_000 {
-            if !tx.push(&Sample {
-                cycle,
-                ..Sample::default()
-            }) {
+            if !tx.push(&Sample::at(cycle, 0.0)) {
                 refused += 1;
             }
         }
@@ -568,13 +566,9 @@ mod tests {
     fn dropping_the_thread_handle_still_closes_the_file() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("dropped.mcap");
-        let (mut tx, rec) = start(RecorderConfig::new(&path)).unwrap();
+        let (mut tx, rec) = start::<()>(RecorderConfig::new(&path)).unwrap();
         for cycle in 0..100 {
-            assert!(tx.push(&Sample {
-                cycle,
-                t_s: cycle as f64 * 1e-3,
-                ..Sample::default()
-            }));
+            assert!(tx.push(&Sample::at(cycle, cycle as f64 * 1e-3)));
         }
         drop(rec);
         assert!(tx.recorder_ended());

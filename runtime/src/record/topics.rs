@@ -1,371 +1,124 @@
-//! The recorded topics: their JSON Schemas (built from one field table per topic) and the
-//! JSON messages written for a [`Sample`] or an [`Event`].
+//! The recorded topics, one Rust type each: the loop fills them, the writer
+//! serialises them as JSON messages (numbers not known this cycle left out),
+//! the reports deserialise them through the same types, and each one's JSON
+//! Schema is generated from it ([`Topic`], [`TopicInfo`]). A test program adds
+//! its own topic types (`ProgramTopics`); these are the ones every run records.
+//! Pairs are written as `_left` / `_right` fields; the constructors take them as
+//! `[left, right]` arrays and the accessors give them back that way.
+
+use std::fmt;
 
 use hisrig_drivers::device::{BusState, ControllerState, DeviceFaults, DeviceState};
-use serde::ser::{SerializeMap, SerializeSeq, Serializer};
-use serde::Serialize;
-use serde_json::{json, Value};
+use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
+use serde::de::{Deserializer, SeqAccess, Visitor};
+use serde::ser::{SerializeSeq, Serializer};
+use serde::{Deserialize, Serialize};
 
-use super::sample::{Event, Sample};
+use super::sample::{EventKind, FixedText};
+pub use super::topic::{nan, unknown, FieldInfo, FieldType, Topic, TopicInfo};
 
-/// JSON type of a recorded field.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FieldType {
-    /// A float; left out of the message when unknown (`NaN` in the [`Sample`]), so not
-    /// `required` in the schema.
-    Number,
-    /// A non-negative integer.
-    Integer,
-    /// A string.
-    String,
-    /// An array of strings.
-    StringArray,
-}
+/// A state's or kind's name as recorded: one of a fixed set of words, so the
+/// loop copies it without allocating; read back, a word outside the set is
+/// `unknown`.
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Label(&'static str);
 
-/// One field of a topic's messages.
-#[derive(Clone, Copy, Debug)]
-pub struct Field {
-    /// JSON key (with the unit as suffix where it has one).
-    pub name: &'static str,
-    /// JSON type.
-    pub ty: FieldType,
-    /// What it is (the schema's `description`).
-    pub description: &'static str,
-}
+/// Every word a [`Label`] can hold.
+const LABELS: [&str; 19] = [
+    "idle",
+    "armed",
+    "running",
+    "stopping",
+    "fault",
+    "estop",
+    "disabled",
+    "enabled",
+    "none",
+    "roll",
+    "heave",
+    "active",
+    "warning",
+    "passive",
+    "bus-off",
+    "down",
+    "unknown",
+    "info",
+    "state_change",
+];
 
-/// One recorded topic.
-#[derive(Clone, Copy, Debug)]
-pub struct Topic {
-    /// MCAP topic name.
-    pub topic: &'static str,
-    /// MCAP schema name (also the JSON Schema `title`).
-    pub schema_name: &'static str,
-    /// What the topic holds.
-    pub description: &'static str,
-    /// Every field of its messages, in the order they are written.
-    pub fields: &'static [Field],
-}
+impl Label {
+    /// The label of `word` (`unknown` for a word outside the set).
+    pub fn of(word: &str) -> Label {
+        Label(
+            LABELS
+                .iter()
+                .find(|w| **w == word)
+                .copied()
+                .unwrap_or("unknown"),
+        )
+    }
 
-const fn f(name: &'static str, ty: FieldType, description: &'static str) -> Field {
-    Field {
-        name,
-        ty,
-        description,
+    /// The word.
+    pub fn as_str(&self) -> &'static str {
+        self.0
     }
 }
 
-use FieldType::{Integer as I, Number as N, String as S, StringArray as SA};
-
-const CYCLE: Field = f("cycle", I, "control cycle number since the loop started");
-const T_S: Field = f("t_s", N, "loop time since start (monotonic clock), s");
-
-/// `/rig/setpoint`.
-#[rustfmt::skip]
-pub const SETPOINT: Topic = Topic {
-    topic: "/rig/setpoint",
-    schema_name: "hisrig.Setpoint",
-    description: "Actuator positions asked for, and those the safety layer let through and sent",
-    fields: &[
-        CYCLE,
-        T_S,
-        f("requested_left_m", N, "left actuator position the test program asked for, m"),
-        f("requested_right_m", N, "right actuator position the test program asked for, m"),
-        f("setpoint_left_m", N, "left actuator position sent (after the safety layer), m"),
-        f("setpoint_right_m", N, "right actuator position sent (after the safety layer), m"),
-        f("setpoint_velocity_left_m_s", N, "velocity of the left setpoint sent, m/s"),
-        f("setpoint_velocity_right_m_s", N, "velocity of the right setpoint sent, m/s"),
-        f("limited_left_m", N, "setpoint_left_m - requested_left_m (safety layer), m"),
-        f("limited_right_m", N, "setpoint_right_m - requested_right_m (safety layer), m"),
-    ],
-};
-
-/// `/rig/measured`.
-#[rustfmt::skip]
-pub const MEASURED: Topic = Topic {
-    topic: "/rig/measured",
-    schema_name: "hisrig.Measured",
-    description: "Actuator feedback: positions, forces, feedback ages (left out when no feedback)",
-    fields: &[
-        CYCLE,
-        T_S,
-        f("position_left_m", N, "measured left actuator position, m"),
-        f("position_right_m", N, "measured right actuator position, m"),
-        f("force_left_n", N, "measured left actuator force, N"),
-        f("force_right_n", N, "measured right actuator force, N"),
-        f("feedback_age_left_s", N, "age of the left feedback used this cycle, s"),
-        f("feedback_age_right_s", N, "age of the right feedback used this cycle, s"),
-        f("tracking_error_left_m", N, "setpoint_left_m - position_left_m, m"),
-        f("tracking_error_right_m", N, "setpoint_right_m - position_right_m, m"),
-    ],
-};
-
-/// `/his/pressures`.
-#[rustfmt::skip]
-pub const PRESSURES: Topic = Topic {
-    topic: "/his/pressures",
-    schema_name: "hisrig.HisPressures",
-    description: "HIS pressures, absolute, as hisrig_model::his::Pressures (left out when unknown)",
-    fields: &[
-        CYCLE,
-        T_S,
-        f("p_ul_pa", N, "upper-left chamber pressure p1 (line 1), Pa absolute"),
-        f("p_ll_pa", N, "lower-left chamber pressure p2 (line 2), Pa absolute"),
-        f("p_ur_pa", N, "upper-right chamber pressure p3 (line 2), Pa absolute"),
-        f("p_lr_pa", N, "lower-right chamber pressure p4 (line 1), Pa absolute"),
-        f("p_g1_pa", N, "gas pressure of accumulator 1 (line 1), Pa absolute"),
-        f("p_g2_pa", N, "gas pressure of accumulator 2 (line 2), Pa absolute"),
-    ],
-};
-
-/// `/rig/state`.
-#[rustfmt::skip]
-pub const STATE: Topic = Topic {
-    topic: "/rig/state",
-    schema_name: "hisrig.RigState",
-    description: "Run state, device state and fault bits (numbers and names), program position",
-    fields: &[
-        CYCLE,
-        T_S,
-        f("run_state", I, "run state (0 idle, 1 armed, 2 running, 3 stopping, 4 fault, 5 estop)"),
-        f("run_state_name", S, "controller run state, name"),
-        f("device_state", I, "device state (0 disabled, 1 enabled, 2 fault, 3 estop)"),
-        f("device_state_name", S, "device state, name"),
-        f("device_faults", I, "device fault bits (STATUS.faults)"),
-        f("device_fault_names", SA, "names of the set device fault bits"),
-        f("motion", I, "motion of the present segment (0 none, 1 roll, 2 heave)"),
-        f("motion_name", S, "motion of the present segment, name"),
-        f("segment", I, "index of the test program's present segment"),
-        f("freq_hz", N, "excitation frequency of the present segment, Hz"),
-        f("segment_t_s", N, "time into the present segment of the test program, s"),
-    ],
-};
-
-/// `/hpu/status`: recorded only when the run watches an HPU
-/// ([`RecorderConfig::with_hpu`](super::RecorderConfig::with_hpu)).
-#[rustfmt::skip]
-pub const HPU: Topic = Topic {
-    topic: "/hpu/status",
-    schema_name: "hisrig.HpuStatus",
-    description: "Hydraulic power unit: pressures, oil temperature, alarms, interlocks, pump (left out until its first status)",
-    fields: &[
-        CYCLE,
-        T_S,
-        f("supply_pressure_pa", N, "HPU supply pressure, Pa"),
-        f("return_pressure_pa", N, "HPU return pressure, Pa"),
-        f("oil_temperature_c", N, "HPU oil temperature, degrees Celsius"),
-        f("status_age_s", N, "age of the HPU status used this cycle, s"),
-        f("alarms", I, "HPU alarm bits (drivers/hpu-registers.md)"),
-        f("interlock", I, "HPU interlock bits (drivers/hpu-registers.md)"),
-        f("pump", I, "HPU pump state code (drivers/hpu-registers.md)"),
-        f("polls_failed", I, "HPU polls that failed so far"),
-    ],
-};
-
-/// `/hil/state`: recorded only in a hardware-in-the-loop run
-/// ([`RecorderConfig::with_hil`](super::RecorderConfig::with_hil)). Model units and
-/// the HIS sign convention (compression positive).
-#[rustfmt::skip]
-pub const HIL: Topic = Topic {
-    topic: "/hil/state",
-    schema_name: "hisrig.HilState",
-    description: "Hardware in the loop: the model's desired strokes, the compensated commands, the measured strokes and forces handed to the model, compensator estimates, energy indicator and the vehicle states of the indices",
-    fields: &[
-        CYCLE,
-        T_S,
-        f("model_t_s", N, "simulated time of the vehicle model, s"),
-        f("desired_left_m", N, "stroke the model wants now, left, m (compression positive)"),
-        f("desired_right_m", N, "stroke the model wants now, right, m"),
-        f("desired_velocity_left_m_s", N, "its rate, left, m/s"),
-        f("desired_velocity_right_m_s", N, "its rate, right, m/s"),
-        f("measured_left_m", N, "measured stroke in model units, left, m"),
-        f("measured_right_m", N, "measured stroke in model units, right, m"),
-        f("command_left_m", N, "compensated command in model units, left, m"),
-        f("command_right_m", N, "compensated command in model units, right, m"),
-        f("model_force_left_n", N, "force handed to the model, left, N"),
-        f("model_force_right_n", N, "force handed to the model, right, N"),
-        f("twin_force_left_n", N, "force of the numerical twin (HIS model on the desired strokes), left, N"),
-        f("twin_force_right_n", N, "force of the numerical twin, right, N"),
-        f("tracking_error_left_m", N, "desired - measured, left, m"),
-        f("tracking_error_right_m", N, "desired - measured, right, m"),
-        f("estimated_delay_left_s", N, "compensator's delay estimate, left, s"),
-        f("estimated_delay_right_s", N, "compensator's delay estimate, right, s"),
-        f("amplitude_left", N, "compensator's amplitude factor, left"),
-        f("amplitude_right", N, "compensator's amplitude factor, right"),
-        f("energy_added_j", N, "energy the loop added to the model so far, J"),
-        f("energy_dissipated_j", N, "energy the prototype dissipated so far, J"),
-        f("roll_rad", N, "car body roll angle, rad (left side up)"),
-        f("ay_centre_mps2", N, "lateral specific force at the floor's centre, m/s^2 (ride)"),
-        f("az_centre_mps2", N, "vertical acceleration at the floor's centre, m/s^2 (ride)"),
-        f("wind_mps", N, "wind speed the car body sees, m/s (crosswind)"),
-        f("ui", N, "unloading index of the front bogie, larger side (crosswind)"),
-    ],
-};
-
-/// `/loop/timing`.
-#[rustfmt::skip]
-pub const TIMING: Topic = Topic {
-    topic: "/loop/timing",
-    schema_name: "hisrig.LoopTiming",
-    description: "Real-time loop timing and communication counters (counters are totals so far)",
-    fields: &[
-        CYCLE,
-        T_S,
-        f("wake_latency_s", N, "how late the loop woke up against its deadline, s"),
-        f("compute_s", N, "time the loop spent computing this cycle, s"),
-        f("overruns", I, "deadline overruns so far"),
-        f("rx_accepted", I, "CAN frames accepted so far"),
-        f("rx_refused", I, "CAN frames refused so far (CRC, alive counter, range)"),
-        f("rx_lost", I, "CAN frames lost so far (alive-counter gaps)"),
-        f("tx_queue_full", I, "sends refused because the transmit queue was full, so far"),
-        f("tx_errors", I, "sends that failed otherwise (bus down, I/O error), so far"),
-        f("rx_errors", I, "receives that failed (bus down, I/O error), so far"),
-        f("error_frames", I, "error frames the bus controller reported, so far"),
-        f("foreign_frames", I, "frames outside the protocol (extended, remote, FD), so far"),
-        f("bus_state", I, "bus state (0 active, 1 warning, 2 passive, 3 bus-off, 4 down)"),
-        f("bus_state_name", S, "bus state, name"),
-        f("queue_full_drops", I, "samples the recorder queue refused so far (loop's count)"),
-        f("recorder_backlog_samples", I, "samples queued behind this one when it was written"),
-    ],
-};
-
-/// `/safety/events`.
-#[rustfmt::skip]
-pub const EVENTS: Topic = Topic {
-    topic: "/safety/events",
-    schema_name: "hisrig.SafetyEvent",
-    description: "Safety and run events (state changes, faults, limits applied, safe stops)",
-    fields: &[
-        CYCLE,
-        T_S,
-        f("kind", S, "event kind: info, state_change, limit_applied, warning, fault, safe_stop"),
-        f("kind_code", I, "event kind as a number (0 info .. 5 safe_stop)"),
-        f("text", S, "description"),
-    ],
-};
-
-/// Every topic, in channel order (the five sample topics, then events).
-pub const TOPICS: [Topic; 6] = [SETPOINT, MEASURED, PRESSURES, STATE, TIMING, EVENTS];
-
-/// The five topics written once per [`Sample`], in write order.
-pub const SAMPLE_TOPICS: [Topic; 5] = [SETPOINT, MEASURED, PRESSURES, STATE, TIMING];
-
-impl Topic {
-    /// The topic's JSON Schema (draft 2020-12, schema encoding `jsonschema`) as written
-    /// to the file: properties in field order, so Foxglove lists them in that order.
-    pub fn json_schema_bytes(&self) -> Vec<u8> {
-        serde_json::to_vec(&SchemaDoc(self)).expect("a schema always serializes")
-    }
-
-    /// The topic's JSON Schema, parsed.
-    pub fn json_schema(&self) -> Value {
-        serde_json::from_slice(&self.json_schema_bytes()).expect("the schema is JSON")
+impl Default for Label {
+    fn default() -> Self {
+        Label("unknown")
     }
 }
 
-/// A [`Topic`]'s JSON Schema document.
-struct SchemaDoc<'a>(&'a Topic);
-
-impl Serialize for SchemaDoc<'_> {
-    fn serialize<Z: Serializer>(&self, serializer: Z) -> Result<Z::Ok, Z::Error> {
-        let t = self.0;
-        // Numbers may be left out (unknown); everything else is always there.
-        let required: Vec<&str> = t
-            .fields
-            .iter()
-            .filter(|f| f.ty != FieldType::Number)
-            .map(|f| f.name)
-            .collect();
-        let mut map = serializer.serialize_map(Some(7))?;
-        map.serialize_entry("$schema", "https://json-schema.org/draft/2020-12/schema")?;
-        map.serialize_entry("title", t.schema_name)?;
-        map.serialize_entry("description", t.description)?;
-        map.serialize_entry("type", "object")?;
-        map.serialize_entry("properties", &Properties(t.fields))?;
-        map.serialize_entry("required", &required)?;
-        map.serialize_entry("additionalProperties", &false)?;
-        map.end()
+impl fmt::Debug for Label {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Debug::fmt(self.0, f)
     }
 }
 
-/// The `properties` of a schema, in field order.
-struct Properties(&'static [Field]);
-
-impl Serialize for Properties {
-    fn serialize<Z: Serializer>(&self, serializer: Z) -> Result<Z::Ok, Z::Error> {
-        let mut map = serializer.serialize_map(Some(self.0.len()))?;
-        for field in self.0 {
-            map.serialize_entry(field.name, &Property(field))?;
-        }
-        map.end()
+impl PartialEq<&str> for Label {
+    fn eq(&self, other: &&str) -> bool {
+        self.0 == *other
     }
 }
 
-/// One property: one type per field (Foxglove's JSON Schema parser takes no type lists).
-struct Property(&'static Field);
-
-impl Serialize for Property {
-    fn serialize<Z: Serializer>(&self, serializer: Z) -> Result<Z::Ok, Z::Error> {
-        let mut map = serializer.serialize_map(None)?;
-        match self.0.ty {
-            FieldType::Number => map.serialize_entry("type", "number")?,
-            FieldType::Integer => {
-                map.serialize_entry("type", "integer")?;
-                map.serialize_entry("minimum", &0)?;
-            }
-            FieldType::String => map.serialize_entry("type", "string")?,
-            FieldType::StringArray => {
-                map.serialize_entry("type", "array")?;
-                map.serialize_entry("items", &json!({"type": "string"}))?;
-            }
-        }
-        map.serialize_entry("description", self.0.description)?;
-        map.end()
+impl Serialize for Label {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.0)
     }
 }
 
-/// Name of a controller run state number.
-pub fn run_state_name(code: u8) -> &'static str {
-    ControllerState::ALL
-        .iter()
-        .find(|s| **s as u8 == code)
-        .map_or("unknown", |s| s.name())
-}
-
-/// Name of a device state number.
-pub fn device_state_name(code: u8) -> &'static str {
-    DeviceState::ALL
-        .iter()
-        .find(|s| **s as u8 == code)
-        .map_or("unknown", |s| s.name())
-}
-
-/// Name of a bus state number.
-pub fn bus_state_name(code: u8) -> &'static str {
-    BusState::ALL
-        .iter()
-        .find(|s| **s as u8 == code)
-        .map_or("unknown", |s| s.name())
-}
-
-/// Name of a motion number.
-pub fn motion_name(code: u8) -> &'static str {
-    match code {
-        0 => "none",
-        1 => "roll",
-        2 => "heave",
-        _ => "unknown",
+impl<'de> Deserialize<'de> for Label {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let word = String::deserialize(d)?;
+        Ok(Label::of(&word))
     }
 }
 
-/// The set fault bits' names, serialized as an array without collecting.
-struct FaultNames(u16);
+impl JsonSchema for Label {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Label".into()
+    }
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
+        json_schema!({"type": "string"})
+    }
+}
+
+/// The device's fault bits, recorded as the names of the set ones (bits without
+/// a name as `bit N`) and read back into bits.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FaultNames(pub u16);
+
+const UNKNOWN_BITS: [&str; 16] = [
+    "bit 0", "bit 1", "bit 2", "bit 3", "bit 4", "bit 5", "bit 6", "bit 7", "bit 8", "bit 9",
+    "bit 10", "bit 11", "bit 12", "bit 13", "bit 14", "bit 15",
+];
 
 impl Serialize for FaultNames {
     fn serialize<Z: Serializer>(&self, serializer: Z) -> Result<Z::Ok, Z::Error> {
-        let faults = DeviceFaults(self.0);
         let known: u16 = DeviceFaults::NAMES.iter().fold(0, |acc, (b, _)| acc | b);
         let mut seq = serializer.serialize_seq(None)?;
-        for name in faults.names() {
+        for name in DeviceFaults(self.0).names() {
             seq.serialize_element(name)?;
         }
         for (bit, name) in UNKNOWN_BITS.iter().enumerate() {
@@ -378,389 +131,644 @@ impl Serialize for FaultNames {
     }
 }
 
-const UNKNOWN_BITS: [&str; 16] = [
-    "bit 0", "bit 1", "bit 2", "bit 3", "bit 4", "bit 5", "bit 6", "bit 7", "bit 8", "bit 9",
-    "bit 10", "bit 11", "bit 12", "bit 13", "bit 14", "bit 15",
-];
-
-/// Unknown (`NaN`) and infinite values are left out of the message: JSON has no NaN, and
-/// Foxglove's JSON Schema support takes one type per field (no `["number", "null"]`).
-fn not_finite(x: &f64) -> bool {
-    !x.is_finite()
+impl<'de> Deserialize<'de> for FaultNames {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Names;
+        impl<'de> Visitor<'de> for Names {
+            type Value = FaultNames;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("an array of fault names")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<FaultNames, A::Error> {
+                let mut bits = 0u16;
+                while let Some(name) = seq.next_element::<String>()? {
+                    let known = DeviceFaults::NAMES.iter().find(|(_, n)| *n == name);
+                    let unknown = UNKNOWN_BITS.iter().position(|n| *n == name);
+                    bits |= match (known, unknown) {
+                        (Some((b, _)), _) => *b,
+                        (None, Some(i)) => 1 << i,
+                        (None, None) => 0,
+                    };
+                }
+                Ok(FaultNames(bits))
+            }
+        }
+        d.deserialize_seq(Names)
+    }
 }
 
-#[derive(Serialize)]
-struct SetpointMsg {
-    cycle: u64,
-    #[serde(skip_serializing_if = "not_finite")]
-    t_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    requested_left_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    requested_right_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    setpoint_left_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    setpoint_right_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    setpoint_velocity_left_m_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    setpoint_velocity_right_m_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    limited_left_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    limited_right_m: f64,
+impl JsonSchema for FaultNames {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "FaultNames".into()
+    }
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
+        json_schema!({"type": "array", "items": {"type": "string"}})
+    }
 }
 
-#[derive(Serialize)]
-struct MeasuredMsg {
-    cycle: u64,
-    #[serde(skip_serializing_if = "not_finite")]
-    t_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    position_left_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    position_right_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    force_left_n: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    force_right_n: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    feedback_age_left_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    feedback_age_right_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    tracking_error_left_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    tracking_error_right_m: f64,
+/// The name of a controller run state code.
+pub fn run_state_name(code: u8) -> &'static str {
+    ControllerState::ALL
+        .iter()
+        .find(|s| **s as u8 == code)
+        .map_or("unknown", |s| s.name())
 }
 
-#[derive(Serialize)]
-struct PressuresMsg {
-    cycle: u64,
-    #[serde(skip_serializing_if = "not_finite")]
-    t_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    p_ul_pa: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    p_ll_pa: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    p_ur_pa: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    p_lr_pa: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    p_g1_pa: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    p_g2_pa: f64,
+/// The name of a device state code.
+pub fn device_state_name(code: u8) -> &'static str {
+    DeviceState::ALL
+        .iter()
+        .find(|s| **s as u8 == code)
+        .map_or("unknown", |s| s.name())
 }
 
-#[derive(Serialize)]
-struct StateMsg {
-    cycle: u64,
-    #[serde(skip_serializing_if = "not_finite")]
-    t_s: f64,
-    run_state: u8,
-    run_state_name: &'static str,
-    device_state: u8,
-    device_state_name: &'static str,
-    device_faults: u16,
-    device_fault_names: FaultNames,
-    motion: u8,
-    motion_name: &'static str,
-    segment: u32,
-    #[serde(skip_serializing_if = "not_finite")]
-    freq_hz: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    segment_t_s: f64,
+/// The name of a bus state code.
+pub fn bus_state_name(code: u8) -> &'static str {
+    BusState::ALL
+        .iter()
+        .find(|s| **s as u8 == code)
+        .map_or("unknown", |s| s.name())
 }
 
-#[derive(Serialize)]
-struct HpuMsg {
-    cycle: u64,
-    #[serde(skip_serializing_if = "not_finite")]
-    t_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    supply_pressure_pa: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    return_pressure_pa: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    oil_temperature_c: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    status_age_s: f64,
-    alarms: u16,
-    interlock: u16,
-    pump: u8,
-    polls_failed: u32,
+/// The name of a motion code.
+pub fn motion_name(code: u8) -> &'static str {
+    match code {
+        0 => "none",
+        1 => "roll",
+        2 => "heave",
+        _ => "unknown",
+    }
 }
 
-/// Writes the `/hpu/status` message of `s` into `out` (cleared first).
-pub fn hpu_json(s: &Sample, out: &mut Vec<u8>) {
-    out.clear();
-    // Plain numbers always serialise.
-    let _ = serde_json::to_writer(
-        &mut *out,
-        &HpuMsg {
-            cycle: s.cycle,
-            t_s: s.t_s,
-            supply_pressure_pa: s.hpu_supply_pressure_pa,
-            return_pressure_pa: s.hpu_return_pressure_pa,
-            oil_temperature_c: s.hpu_oil_temperature_c,
-            status_age_s: s.hpu_status_age_s,
-            alarms: s.hpu_alarms,
-            interlock: s.hpu_interlock,
-            pump: s.hpu_pump,
-            polls_failed: s.hpu_polls_failed,
-        },
-    );
+/// `/rig/setpoint`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Setpoint {
+    /// control cycle number since the loop started
+    pub cycle: u64,
+    /// loop time since start (monotonic clock), s
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub t_s: f64,
+    /// left actuator position the test program asked for, m
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub requested_left_m: f64,
+    /// right actuator position the test program asked for, m
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub requested_right_m: f64,
+    /// left actuator position sent (after the safety layer), m
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub setpoint_left_m: f64,
+    /// right actuator position sent (after the safety layer), m
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub setpoint_right_m: f64,
+    /// velocity of the left setpoint sent, m/s
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub setpoint_velocity_left_m_s: f64,
+    /// velocity of the right setpoint sent, m/s
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub setpoint_velocity_right_m_s: f64,
+    /// setpoint_left_m - requested_left_m (safety layer), m
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub limited_left_m: f64,
+    /// setpoint_right_m - requested_right_m (safety layer), m
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub limited_right_m: f64,
 }
 
-#[derive(Serialize)]
-struct HilMsg {
-    cycle: u64,
-    #[serde(skip_serializing_if = "not_finite")]
-    t_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    model_t_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    desired_left_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    desired_right_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    desired_velocity_left_m_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    desired_velocity_right_m_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    measured_left_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    measured_right_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    command_left_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    command_right_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    model_force_left_n: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    model_force_right_n: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    twin_force_left_n: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    twin_force_right_n: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    tracking_error_left_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    tracking_error_right_m: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    estimated_delay_left_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    estimated_delay_right_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    amplitude_left: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    amplitude_right: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    energy_added_j: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    energy_dissipated_j: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    roll_rad: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    ay_centre_mps2: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    az_centre_mps2: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    wind_mps: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    ui: f64,
+impl Topic for Setpoint {
+    const NAME: &'static str = "/rig/setpoint";
+    const SCHEMA_NAME: &'static str = "hisrig.Setpoint";
+    const DESCRIPTION: &'static str =
+        "Actuator positions asked for, and those the safety layer let through and sent";
 }
 
-/// Writes the `/hil/state` message of `s` into `out` (cleared first).
-pub fn hil_json(s: &Sample, out: &mut Vec<u8>) {
-    out.clear();
-    let h = &s.hil;
-    // Plain numbers always serialise.
-    let _ = serde_json::to_writer(
-        &mut *out,
-        &HilMsg {
-            cycle: s.cycle,
-            t_s: s.t_s,
-            model_t_s: h.model_t_s,
-            desired_left_m: h.desired_m[0],
-            desired_right_m: h.desired_m[1],
-            desired_velocity_left_m_s: h.desired_velocity_m_s[0],
-            desired_velocity_right_m_s: h.desired_velocity_m_s[1],
-            measured_left_m: h.measured_m[0],
-            measured_right_m: h.measured_m[1],
-            command_left_m: h.command_m[0],
-            command_right_m: h.command_m[1],
-            model_force_left_n: h.model_force_n[0],
-            model_force_right_n: h.model_force_n[1],
-            twin_force_left_n: h.twin_force_n[0],
-            twin_force_right_n: h.twin_force_n[1],
-            tracking_error_left_m: h.tracking_error_m[0],
-            tracking_error_right_m: h.tracking_error_m[1],
-            estimated_delay_left_s: h.estimated_delay_s[0],
-            estimated_delay_right_s: h.estimated_delay_s[1],
-            amplitude_left: h.amplitude[0],
-            amplitude_right: h.amplitude[1],
-            energy_added_j: h.energy_added_j,
-            energy_dissipated_j: h.energy_dissipated_j,
-            roll_rad: h.roll_rad,
-            ay_centre_mps2: h.ay_centre_mps2,
-            az_centre_mps2: h.az_centre_mps2,
-            wind_mps: h.wind_mps,
-            ui: h.ui,
-        },
-    );
+impl Setpoint {
+    /// The setpoints of `cycle` at loop time `t_s`: what the program asked, what
+    /// was sent and its velocity (`[left, right]`, m and m/s).
+    pub fn new(
+        cycle: u64,
+        t_s: f64,
+        requested_m: [f64; 2],
+        sent_m: [f64; 2],
+        velocity_m_s: [f64; 2],
+    ) -> Self {
+        Setpoint {
+            cycle,
+            t_s,
+            requested_left_m: requested_m[0],
+            requested_right_m: requested_m[1],
+            setpoint_left_m: sent_m[0],
+            setpoint_right_m: sent_m[1],
+            setpoint_velocity_left_m_s: velocity_m_s[0],
+            setpoint_velocity_right_m_s: velocity_m_s[1],
+            limited_left_m: sent_m[0] - requested_m[0],
+            limited_right_m: sent_m[1] - requested_m[1],
+        }
+    }
+
+    /// What the program asked, `[left, right]` (m).
+    pub fn requested_m(&self) -> [f64; 2] {
+        [self.requested_left_m, self.requested_right_m]
+    }
+
+    /// What was sent, `[left, right]` (m).
+    pub fn setpoint_m(&self) -> [f64; 2] {
+        [self.setpoint_left_m, self.setpoint_right_m]
+    }
+
+    /// The velocities sent, `[left, right]` (m/s).
+    pub fn velocity_m_s(&self) -> [f64; 2] {
+        [
+            self.setpoint_velocity_left_m_s,
+            self.setpoint_velocity_right_m_s,
+        ]
+    }
 }
 
-#[derive(Serialize)]
-struct TimingMsg {
-    cycle: u64,
-    #[serde(skip_serializing_if = "not_finite")]
-    t_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    wake_latency_s: f64,
-    #[serde(skip_serializing_if = "not_finite")]
-    compute_s: f64,
-    overruns: u64,
-    rx_accepted: u64,
-    rx_refused: u64,
-    rx_lost: u64,
-    tx_queue_full: u64,
-    tx_errors: u64,
-    rx_errors: u64,
-    error_frames: u64,
-    foreign_frames: u64,
-    bus_state: u8,
-    bus_state_name: &'static str,
-    queue_full_drops: u64,
-    recorder_backlog_samples: u64,
+/// `/rig/measured`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Measured {
+    /// control cycle number since the loop started
+    pub cycle: u64,
+    /// loop time since start (monotonic clock), s
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub t_s: f64,
+    /// measured left actuator position, m
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub position_left_m: f64,
+    /// measured right actuator position, m
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub position_right_m: f64,
+    /// measured left actuator force, N
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub force_left_n: f64,
+    /// measured right actuator force, N
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub force_right_n: f64,
+    /// age of the left feedback used this cycle, s
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub feedback_age_left_s: f64,
+    /// age of the right feedback used this cycle, s
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub feedback_age_right_s: f64,
+    /// setpoint_left_m - position_left_m, m
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub tracking_error_left_m: f64,
+    /// setpoint_right_m - position_right_m, m
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub tracking_error_right_m: f64,
 }
 
-#[derive(Serialize)]
-struct EventMsg<'a> {
-    cycle: u64,
-    #[serde(skip_serializing_if = "not_finite")]
-    t_s: f64,
-    kind: &'static str,
-    kind_code: u8,
-    text: &'a str,
+impl Topic for Measured {
+    const NAME: &'static str = "/rig/measured";
+    const SCHEMA_NAME: &'static str = "hisrig.Measured";
+    const DESCRIPTION: &'static str =
+        "Actuator feedback: positions, forces, feedback ages (left out when no feedback)";
 }
 
-/// Writes the JSON message of `SAMPLE_TOPICS[index]` for `s` into `out` (cleared first).
-/// `backlog` is the number of samples still waiting in the queue. Non-finite floats are
-/// left out.
-pub fn sample_json(index: usize, s: &Sample, backlog: u64, out: &mut Vec<u8>) {
-    out.clear();
-    let r = match index {
-        0 => serde_json::to_writer(
-            &mut *out,
-            &SetpointMsg {
-                cycle: s.cycle,
-                t_s: s.t_s,
-                requested_left_m: s.requested_m[0],
-                requested_right_m: s.requested_m[1],
-                setpoint_left_m: s.setpoint_m[0],
-                setpoint_right_m: s.setpoint_m[1],
-                setpoint_velocity_left_m_s: s.setpoint_velocity_m_s[0],
-                setpoint_velocity_right_m_s: s.setpoint_velocity_m_s[1],
-                limited_left_m: s.setpoint_m[0] - s.requested_m[0],
-                limited_right_m: s.setpoint_m[1] - s.requested_m[1],
-            },
-        ),
-        1 => serde_json::to_writer(
-            &mut *out,
-            &MeasuredMsg {
-                cycle: s.cycle,
-                t_s: s.t_s,
-                position_left_m: s.measured_position_m[0],
-                position_right_m: s.measured_position_m[1],
-                force_left_n: s.measured_force_n[0],
-                force_right_n: s.measured_force_n[1],
-                feedback_age_left_s: s.feedback_age_s[0],
-                feedback_age_right_s: s.feedback_age_s[1],
-                tracking_error_left_m: s.setpoint_m[0] - s.measured_position_m[0],
-                tracking_error_right_m: s.setpoint_m[1] - s.measured_position_m[1],
-            },
-        ),
-        2 => serde_json::to_writer(
-            &mut *out,
-            &PressuresMsg {
-                cycle: s.cycle,
-                t_s: s.t_s,
-                p_ul_pa: s.pressures_pa[0],
-                p_ll_pa: s.pressures_pa[1],
-                p_ur_pa: s.pressures_pa[2],
-                p_lr_pa: s.pressures_pa[3],
-                p_g1_pa: s.pressures_pa[4],
-                p_g2_pa: s.pressures_pa[5],
-            },
-        ),
-        3 => serde_json::to_writer(
-            &mut *out,
-            &StateMsg {
-                cycle: s.cycle,
-                t_s: s.t_s,
-                run_state: s.run_state,
-                run_state_name: run_state_name(s.run_state),
-                device_state: s.device_state,
-                device_state_name: device_state_name(s.device_state),
-                device_faults: s.device_faults,
-                device_fault_names: FaultNames(s.device_faults),
-                motion: s.motion,
-                motion_name: motion_name(s.motion),
-                segment: s.segment,
-                freq_hz: s.freq_hz,
-                segment_t_s: s.segment_t_s,
-            },
-        ),
-        _ => serde_json::to_writer(
-            &mut *out,
-            &TimingMsg {
-                cycle: s.cycle,
-                t_s: s.t_s,
-                wake_latency_s: s.wake_latency_s,
-                compute_s: s.compute_s,
-                overruns: s.overruns,
-                rx_accepted: s.rx_accepted,
-                rx_refused: s.rx_refused,
-                rx_lost: s.rx_lost,
-                tx_queue_full: s.tx_queue_full,
-                tx_errors: s.tx_errors,
-                rx_errors: s.rx_errors,
-                error_frames: s.error_frames,
-                foreign_frames: s.foreign_frames,
-                bus_state: s.bus_state,
-                bus_state_name: bus_state_name(s.bus_state),
-                queue_full_drops: s.queue_full_drops,
-                recorder_backlog_samples: backlog,
-            },
-        ),
+impl Measured {
+    /// The feedback of `cycle` (`[left, right]`; `NaN` where there is none) and the
+    /// tracking error against the setpoints sent.
+    pub fn new(
+        cycle: u64,
+        t_s: f64,
+        position_m: [f64; 2],
+        force_n: [f64; 2],
+        age_s: [f64; 2],
+        setpoint_m: [f64; 2],
+    ) -> Self {
+        Measured {
+            cycle,
+            t_s,
+            position_left_m: position_m[0],
+            position_right_m: position_m[1],
+            force_left_n: force_n[0],
+            force_right_n: force_n[1],
+            feedback_age_left_s: age_s[0],
+            feedback_age_right_s: age_s[1],
+            tracking_error_left_m: setpoint_m[0] - position_m[0],
+            tracking_error_right_m: setpoint_m[1] - position_m[1],
+        }
+    }
+
+    /// Positions, `[left, right]` (m).
+    pub fn position_m(&self) -> [f64; 2] {
+        [self.position_left_m, self.position_right_m]
+    }
+
+    /// Forces, `[left, right]` (N).
+    pub fn force_n(&self) -> [f64; 2] {
+        [self.force_left_n, self.force_right_n]
+    }
+
+    /// Feedback ages, `[left, right]` (s).
+    pub fn feedback_age_s(&self) -> [f64; 2] {
+        [self.feedback_age_left_s, self.feedback_age_right_s]
+    }
+}
+
+/// `/his/pressures`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct HisPressures {
+    /// control cycle number since the loop started
+    pub cycle: u64,
+    /// loop time since start (monotonic clock), s
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub t_s: f64,
+    /// upper-left chamber pressure p1 (line 1), Pa absolute
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub p_ul_pa: f64,
+    /// lower-left chamber pressure p2 (line 2), Pa absolute
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub p_ll_pa: f64,
+    /// upper-right chamber pressure p3 (line 2), Pa absolute
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub p_ur_pa: f64,
+    /// lower-right chamber pressure p4 (line 1), Pa absolute
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub p_lr_pa: f64,
+    /// gas pressure of accumulator 1 (line 1), Pa absolute
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub p_g1_pa: f64,
+    /// gas pressure of accumulator 2 (line 2), Pa absolute
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub p_g2_pa: f64,
+}
+
+impl Topic for HisPressures {
+    const NAME: &'static str = "/his/pressures";
+    const SCHEMA_NAME: &'static str = "hisrig.HisPressures";
+    const DESCRIPTION: &'static str =
+        "HIS pressures, absolute, as hisrig_model::his::Pressures (left out when unknown)";
+}
+
+impl HisPressures {
+    /// The pressures `[p_ul, p_ll, p_ur, p_lr, p_g1, p_g2]` (Pa; `NaN` unknown).
+    pub fn new(cycle: u64, t_s: f64, p: [f64; 6]) -> Self {
+        HisPressures {
+            cycle,
+            t_s,
+            p_ul_pa: p[0],
+            p_ll_pa: p[1],
+            p_ur_pa: p[2],
+            p_lr_pa: p[3],
+            p_g1_pa: p[4],
+            p_g2_pa: p[5],
+        }
+    }
+
+    /// The pressures in the order of `hisrig_model::his::Pressures` (Pa).
+    pub fn pressures_pa(&self) -> [f64; 6] {
+        [
+            self.p_ul_pa,
+            self.p_ll_pa,
+            self.p_ur_pa,
+            self.p_lr_pa,
+            self.p_g1_pa,
+            self.p_g2_pa,
+        ]
+    }
+}
+
+/// Where a test program is: what `/rig/state` records of it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProgramPosition {
+    /// Motion code (0 none, 1 roll, 2 heave).
+    pub motion: u8,
+    /// Index of the program's present segment.
+    pub segment: u32,
+    /// Excitation frequency of the present segment (Hz; 0 when none).
+    pub freq_hz: f64,
+    /// Time into the present segment (s; `NaN` when none).
+    pub segment_t_s: f64,
+}
+
+impl ProgramPosition {
+    /// No segment (outside Running, or a program without segments).
+    pub const NONE: ProgramPosition = ProgramPosition {
+        motion: 0,
+        segment: 0,
+        freq_hz: 0.0,
+        segment_t_s: f64::NAN,
     };
-    // Serializing these plain structs into a Vec cannot fail.
-    debug_assert!(r.is_ok());
 }
 
-/// Writes the `/safety/events` JSON message of `e` into `out` (cleared first).
-pub fn event_json(e: &Event, out: &mut Vec<u8>) {
-    out.clear();
-    let r = serde_json::to_writer(
-        &mut *out,
-        &EventMsg {
-            cycle: e.cycle,
-            t_s: e.t_s,
-            kind: e.kind.name(),
-            kind_code: e.kind.code(),
-            text: e.text.as_str(),
-        },
-    );
-    debug_assert!(r.is_ok());
+/// `/rig/state`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RigState {
+    /// control cycle number since the loop started
+    pub cycle: u64,
+    /// loop time since start (monotonic clock), s
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub t_s: f64,
+    /// run state (0 idle, 1 armed, 2 running, 3 stopping, 4 fault, 5 estop)
+    #[serde(default)]
+    pub run_state: u8,
+    /// controller run state, name
+    #[serde(default)]
+    pub run_state_name: Label,
+    /// device state (0 disabled, 1 enabled, 2 fault, 3 estop)
+    #[serde(default)]
+    pub device_state: u8,
+    /// device state, name
+    #[serde(default)]
+    pub device_state_name: Label,
+    /// device fault bits (STATUS.faults)
+    #[serde(default)]
+    pub device_faults: u16,
+    /// names of the set device fault bits
+    #[serde(default)]
+    pub device_fault_names: FaultNames,
+    /// motion of the present segment (0 none, 1 roll, 2 heave)
+    #[serde(default)]
+    pub motion: u8,
+    /// motion of the present segment, name
+    #[serde(default)]
+    pub motion_name: Label,
+    /// index of the test program's present segment
+    #[serde(default)]
+    pub segment: u32,
+    /// excitation frequency of the present segment, Hz
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub freq_hz: f64,
+    /// time into the present segment of the test program, s
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub segment_t_s: f64,
+}
+
+impl Topic for RigState {
+    const NAME: &'static str = "/rig/state";
+    const SCHEMA_NAME: &'static str = "hisrig.RigState";
+    const DESCRIPTION: &'static str =
+        "Run state, device state and fault bits (numbers and names), program position";
+}
+
+impl RigState {
+    /// The state of `cycle`: the run state code, the device's state code and fault
+    /// bits (0 without a status) and the program's position.
+    pub fn new(
+        cycle: u64,
+        t_s: f64,
+        run_state: u8,
+        device_state: u8,
+        device_faults: u16,
+        p: ProgramPosition,
+    ) -> Self {
+        RigState {
+            cycle,
+            t_s,
+            run_state,
+            run_state_name: Label::of(run_state_name(run_state)),
+            device_state,
+            device_state_name: Label::of(device_state_name(device_state)),
+            device_faults,
+            device_fault_names: FaultNames(device_faults),
+            motion: p.motion,
+            motion_name: Label::of(motion_name(p.motion)),
+            segment: p.segment,
+            freq_hz: p.freq_hz,
+            segment_t_s: p.segment_t_s,
+        }
+    }
+}
+
+/// The link counters `/loop/timing` records (totals so far).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LinkCounts {
+    /// Frames accepted.
+    pub rx_accepted: u64,
+    /// Frames refused (CRC, alive counter, range).
+    pub rx_refused: u64,
+    /// Frames lost (alive-counter gaps).
+    pub rx_lost: u64,
+    /// Sends refused on a full transmit queue.
+    pub tx_queue_full: u64,
+    /// Sends that failed otherwise.
+    pub tx_errors: u64,
+    /// Receives that failed.
+    pub rx_errors: u64,
+    /// Error frames.
+    pub error_frames: u64,
+    /// Frames outside the protocol.
+    pub foreign_frames: u64,
+    /// Bus state code (`BusState as u8`).
+    pub bus_state: u8,
+}
+
+/// `/loop/timing`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct LoopTiming {
+    /// control cycle number since the loop started
+    pub cycle: u64,
+    /// loop time since start (monotonic clock), s
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub t_s: f64,
+    /// how late the loop woke up against its deadline, s
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub wake_latency_s: f64,
+    /// time the loop spent computing this cycle, s
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub compute_s: f64,
+    /// deadline overruns so far
+    #[serde(default)]
+    pub overruns: u64,
+    /// CAN frames accepted so far
+    #[serde(default)]
+    pub rx_accepted: u64,
+    /// CAN frames refused so far (CRC, alive counter, range)
+    #[serde(default)]
+    pub rx_refused: u64,
+    /// CAN frames lost so far (alive-counter gaps)
+    #[serde(default)]
+    pub rx_lost: u64,
+    /// sends refused because the transmit queue was full, so far
+    #[serde(default)]
+    pub tx_queue_full: u64,
+    /// sends that failed otherwise (bus down, I/O error), so far
+    #[serde(default)]
+    pub tx_errors: u64,
+    /// receives that failed (bus down, I/O error), so far
+    #[serde(default)]
+    pub rx_errors: u64,
+    /// error frames the bus controller reported, so far
+    #[serde(default)]
+    pub error_frames: u64,
+    /// frames outside the protocol (extended, remote, FD), so far
+    #[serde(default)]
+    pub foreign_frames: u64,
+    /// bus state (0 active, 1 warning, 2 passive, 3 bus-off, 4 down)
+    #[serde(default)]
+    pub bus_state: u8,
+    /// bus state, name
+    #[serde(default)]
+    pub bus_state_name: Label,
+    /// samples the recorder queue refused so far (loop's count)
+    #[serde(default)]
+    pub queue_full_drops: u64,
+    /// samples queued behind this one when it was written
+    #[serde(default)]
+    pub recorder_backlog_samples: u64,
+}
+
+impl Topic for LoopTiming {
+    const NAME: &'static str = "/loop/timing";
+    const SCHEMA_NAME: &'static str = "hisrig.LoopTiming";
+    const DESCRIPTION: &'static str =
+        "Real-time loop timing and communication counters (counters are totals so far)";
+}
+
+impl LoopTiming {
+    /// The timing of `cycle` and the link's counters; the recorder fills in its
+    /// backlog when it writes the message.
+    pub fn new(
+        cycle: u64,
+        t_s: f64,
+        wake_latency_s: f64,
+        compute_s: f64,
+        overruns: u64,
+        link: LinkCounts,
+        queue_full_drops: u64,
+    ) -> Self {
+        LoopTiming {
+            cycle,
+            t_s,
+            wake_latency_s,
+            compute_s,
+            overruns,
+            rx_accepted: link.rx_accepted,
+            rx_refused: link.rx_refused,
+            rx_lost: link.rx_lost,
+            tx_queue_full: link.tx_queue_full,
+            tx_errors: link.tx_errors,
+            rx_errors: link.rx_errors,
+            error_frames: link.error_frames,
+            foreign_frames: link.foreign_frames,
+            bus_state: link.bus_state,
+            bus_state_name: Label::of(bus_state_name(link.bus_state)),
+            queue_full_drops,
+            recorder_backlog_samples: 0,
+        }
+    }
+}
+
+/// `/hpu/status`: recorded only when the run watches an HPU, from its first status.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct HpuStatus {
+    /// control cycle number since the loop started
+    pub cycle: u64,
+    /// loop time since start (monotonic clock), s
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub t_s: f64,
+    /// HPU supply pressure, Pa
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub supply_pressure_pa: f64,
+    /// HPU return pressure, Pa
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub return_pressure_pa: f64,
+    /// HPU oil temperature, degrees Celsius
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub oil_temperature_c: f64,
+    /// age of the HPU status used this cycle, s
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub status_age_s: f64,
+    /// HPU alarm bits (drivers/hpu-registers.md)
+    #[serde(default)]
+    pub alarms: u16,
+    /// HPU interlock bits (drivers/hpu-registers.md)
+    #[serde(default)]
+    pub interlock: u16,
+    /// HPU pump state code (drivers/hpu-registers.md)
+    #[serde(default)]
+    pub pump: u8,
+    /// HPU polls that failed so far
+    #[serde(default)]
+    pub polls_failed: u32,
+}
+
+impl Topic for HpuStatus {
+    const NAME: &'static str = "/hpu/status";
+    const SCHEMA_NAME: &'static str = "hisrig.HpuStatus";
+    const DESCRIPTION: &'static str = "Hydraulic power unit: pressures, oil temperature, alarms, interlocks, pump (left out until its first status)";
+}
+
+/// `/safety/events`: the loop's [`Event`](super::Event) is this message.
+impl Topic for super::Event {
+    const NAME: &'static str = "/safety/events";
+    const SCHEMA_NAME: &'static str = "hisrig.SafetyEvent";
+    const DESCRIPTION: &'static str =
+        "Safety and run events (state changes, faults, limits applied, safe stops)";
+}
+
+impl Serialize for FixedText {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
+impl<'de> Deserialize<'de> for FixedText {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(d)?;
+        Ok(FixedText::from_str_truncated(&text))
+    }
+}
+
+impl JsonSchema for FixedText {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "FixedText".into()
+    }
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
+        json_schema!({"type": "string"})
+    }
+}
+
+impl Serialize for EventKind {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for EventKind {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let word = String::deserialize(d)?;
+        EventKind::ALL
+            .iter()
+            .find(|k| k.name() == word)
+            .copied()
+            .ok_or_else(|| serde::de::Error::custom(format!("unknown event kind {word}")))
+    }
+}
+
+impl JsonSchema for EventKind {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "EventKind".into()
+    }
+    fn json_schema(_: &mut SchemaGenerator) -> Schema {
+        json_schema!({"type": "string"})
+    }
+}
+
+/// The topics every run records, in channel order: the five per-cycle ones, then
+/// the events (`/hpu/status` follows when the run watches an HPU).
+pub fn core() -> Vec<TopicInfo> {
+    vec![
+        TopicInfo::of::<Setpoint>(),
+        TopicInfo::of::<Measured>(),
+        TopicInfo::of::<HisPressures>(),
+        TopicInfo::of::<RigState>(),
+        TopicInfo::of::<LoopTiming>(),
+        TopicInfo::of::<super::Event>(),
+    ]
+}
+
+/// `/hpu/status`'s info.
+pub fn hpu() -> TopicInfo {
+    TopicInfo::of::<HpuStatus>()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::sample::{EventKind, HilSample};
+    use crate::record::Event;
+    use serde_json::{json, Value};
 
     fn keys(json: &[u8]) -> Vec<String> {
         let v: Value = serde_json::from_slice(json).unwrap();
@@ -769,23 +777,17 @@ mod tests {
         k
     }
 
-    fn field_names(topic: &Topic) -> Vec<String> {
-        let mut k: Vec<String> = topic.fields.iter().map(|f| f.name.to_string()).collect();
+    fn field_names(t: &TopicInfo) -> Vec<String> {
+        let mut k: Vec<String> = t.fields.iter().map(|f| f.name.clone()).collect();
         k.sort();
         k
     }
 
-    fn check_types(topic: &Topic, json: &[u8]) {
+    fn check_types(t: &TopicInfo, json: &[u8]) {
         let v: Value = serde_json::from_slice(json).unwrap();
-        for field in topic.fields {
-            let Some(x) = v.get(field.name) else {
-                assert_eq!(
-                    field.ty,
-                    FieldType::Number,
-                    "{} {}",
-                    topic.topic,
-                    field.name
-                );
+        for field in &t.fields {
+            let Some(x) = v.get(&field.name) else {
+                assert_eq!(field.ty, FieldType::Number, "{} {}", t.name, field.name);
                 continue;
             };
             let ok = match field.ty {
@@ -796,122 +798,115 @@ mod tests {
                     .as_array()
                     .is_some_and(|a| a.iter().all(|s| s.is_string())),
             };
-            assert!(ok, "{} {}: {x}", topic.topic, field.name);
+            assert!(ok, "{} {}: {x}", t.name, field.name);
         }
     }
 
-    fn full_sample() -> Sample {
-        Sample {
-            cycle: 7,
-            t_s: 0.007,
-            device_faults: DeviceFaults::ESTOP | (1 << 15),
-            measured_position_m: [0.001, 0.01],
-            hil: HilSample {
-                model_t_s: 1.0,
-                desired_m: [1e-3; 2],
-                desired_velocity_m_s: [1e-2; 2],
-                measured_m: [1e-3; 2],
-                command_m: [1e-3; 2],
-                model_force_n: [1e3; 2],
-                twin_force_n: [1e3; 2],
-                tracking_error_m: [1e-6; 2],
-                estimated_delay_s: [0.011; 2],
-                amplitude: [1.0; 2],
-                energy_added_j: 0.1,
-                energy_dissipated_j: 2.0,
-                roll_rad: 0.01,
-                ay_centre_mps2: 0.1,
-                az_centre_mps2: 0.2,
-                wind_mps: 30.0,
-                ui: 0.3,
-            },
-            ..Sample::default()
-        }
+    fn full<T: Topic>() -> Vec<u8> {
+        serde_json::to_vec(&T::default()).unwrap()
     }
 
     #[test]
     fn messages_hold_exactly_the_schema_fields() {
-        let mut buf = Vec::new();
-        for (i, topic) in SAMPLE_TOPICS.iter().enumerate() {
-            sample_json(i, &full_sample(), 3, &mut buf);
-            assert_eq!(keys(&buf), field_names(topic), "{}", topic.topic);
-            check_types(topic, &buf);
+        let infos = core();
+        let msgs = [
+            full::<Setpoint>(),
+            full::<Measured>(),
+            full::<HisPressures>(),
+            full::<RigState>(),
+            full::<LoopTiming>(),
+            full::<Event>(),
+        ];
+        for (t, m) in infos.iter().zip(msgs.iter()) {
+            assert_eq!(keys(m), field_names(t), "{}", t.name);
+            check_types(t, m);
         }
-        hpu_json(&full_sample(), &mut buf);
-        assert_eq!(keys(&buf), field_names(&HPU));
-        check_types(&HPU, &buf);
-        hil_json(&full_sample(), &mut buf);
-        assert_eq!(keys(&buf), field_names(&HIL));
-        check_types(&HIL, &buf);
-        let e = Event::new(1.5, 1500, EventKind::Fault, "watchdog");
-        event_json(&e, &mut buf);
-        assert_eq!(keys(&buf), field_names(&EVENTS));
-        check_types(&EVENTS, &buf);
+        let h = hpu();
+        assert_eq!(keys(&full::<HpuStatus>()), field_names(&h));
+        check_types(&h, &full::<HpuStatus>());
+        // Field order and descriptions come from the types.
+        assert_eq!(infos[0].fields[0].name, "cycle");
+        assert_eq!(infos[0].fields[2].name, "requested_left_m");
+        assert_eq!(
+            infos[0].fields[2].description,
+            "left actuator position the test program asked for, m"
+        );
     }
 
     /// The subset of JSON Schema that Foxglove's `parseJsonSchema` takes: an object with
     /// properties of one type each (no type lists, no `null`), array items of one type.
     #[test]
     fn schemas_are_what_foxglove_parses() {
-        for topic in TOPICS.iter().chain([&HPU, &HIL]) {
-            let schema = topic.json_schema();
-            let order: Vec<&String> = schema["properties"].as_object().unwrap().keys().collect();
-            let text = String::from_utf8(topic.json_schema_bytes()).unwrap();
+        for t in core().iter().chain([&hpu()]) {
+            let schema = t.json_schema();
+            let text = String::from_utf8(t.schema.clone()).unwrap();
             let mut last = 0;
-            for field in topic.fields {
+            for field in &t.fields {
                 let at = text.find(&format!("\"{}\":{{", field.name)).unwrap();
-                assert!(at > last, "{}: properties in field order", topic.topic);
+                assert!(at > last, "{}: properties in field order", t.name);
                 last = at;
             }
-            assert_eq!(order.len(), topic.fields.len());
             assert_eq!(schema["type"], "object");
-            assert_eq!(schema["title"], topic.schema_name);
+            assert_eq!(schema["title"], t.schema_name);
+            assert_eq!(schema["additionalProperties"], false);
             let props = schema["properties"].as_object().unwrap();
-            assert_eq!(props.len(), topic.fields.len(), "{}", topic.topic);
+            assert_eq!(props.len(), t.fields.len(), "{}", t.name);
             for (name, prop) in props {
-                let ty = prop["type"].as_str().unwrap_or_else(|| {
-                    panic!("{} {name}: one type per field", topic.topic);
-                });
+                let ty = prop["type"]
+                    .as_str()
+                    .unwrap_or_else(|| panic!("{} {name}: one type per field", t.name));
                 assert!(
-                    ["boolean", "string", "number", "integer", "array"].contains(&ty),
+                    ["string", "number", "integer", "array"].contains(&ty),
                     "{} {name}: {ty}",
-                    topic.topic
+                    t.name
                 );
                 if ty == "array" {
-                    let item = prop["items"]["type"].as_str().unwrap();
-                    assert!(["string", "number", "integer", "boolean"].contains(&item));
+                    assert_eq!(prop["items"]["type"], "string");
                 }
                 assert!(prop["description"].as_str().is_some_and(|d| !d.is_empty()));
             }
-            for required in schema["required"].as_array().unwrap() {
-                let name = required.as_str().unwrap();
-                let field = topic.fields.iter().find(|f| f.name == name).unwrap();
-                assert_ne!(field.ty, FieldType::Number, "numbers may be left out");
+            let required: Vec<&str> = schema["required"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|r| r.as_str().unwrap())
+                .collect();
+            for f in &t.fields {
+                // Numbers may be left out; everything else is always there.
+                assert_eq!(
+                    required.contains(&f.name.as_str()),
+                    f.ty != FieldType::Number,
+                    "{} {}",
+                    t.name,
+                    f.name
+                );
             }
         }
     }
 
     #[test]
     fn unknown_values_are_left_out_and_names_are_given() {
-        let s = Sample {
-            measured_position_m: [f64::NAN, 0.25],
-            measured_force_n: [f64::INFINITY, 1.0],
-            run_state: 2,
-            device_state: 3,
-            device_faults: DeviceFaults::ESTOP | DeviceFaults::WATCHDOG | (1 << 12),
-            motion: 1,
-            ..Sample::default()
-        };
-        let mut buf = Vec::new();
-        sample_json(1, &s, 0, &mut buf);
+        let m = Measured::new(
+            1,
+            0.001,
+            [f64::NAN, 0.25],
+            [f64::INFINITY, 1.0],
+            [f64::NAN; 2],
+            [0.0; 2],
+        );
+        let buf = serde_json::to_vec(&m).unwrap();
         let v: Value = serde_json::from_slice(&buf).unwrap();
         assert!(v.get("position_left_m").is_none());
         assert!(v.get("tracking_error_left_m").is_none());
         assert!(v.get("force_left_n").is_none());
         assert_eq!(v["position_right_m"], 0.25);
-        check_types(&MEASURED, &buf);
-        sample_json(3, &s, 0, &mut buf);
-        let v: Value = serde_json::from_slice(&buf).unwrap();
+        let faults = DeviceFaults::ESTOP | DeviceFaults::WATCHDOG | (1 << 12);
+        let p = ProgramPosition {
+            motion: 1,
+            ..ProgramPosition::NONE
+        };
+        let s = RigState::new(2, 0.002, 2, 3, faults, p);
+        let v = serde_json::to_value(s).unwrap();
         assert_eq!(v["run_state_name"], "running");
         assert_eq!(v["device_state_name"], "estop");
         assert_eq!(v["motion_name"], "roll");
@@ -919,8 +914,53 @@ mod tests {
             v["device_fault_names"],
             json!(["setpoint watchdog", "e-stop", "bit 12"])
         );
+        assert!(v.get("segment_t_s").is_none());
         assert_eq!(run_state_name(99), "unknown");
         assert_eq!(device_state_name(9), "unknown");
+        assert_eq!(bus_state_name(4), "down");
         assert_eq!(motion_name(2), "heave");
+    }
+
+    #[test]
+    fn messages_read_back_through_their_own_types() {
+        let faults = DeviceFaults::HYDRAULIC_LIMIT | (1 << 15);
+        let s = RigState::new(7, 0.007, 4, 2, faults, ProgramPosition::NONE);
+        let back: RigState = serde_json::from_slice(&serde_json::to_vec(&s).unwrap()).unwrap();
+        assert_eq!(back.device_fault_names, FaultNames(faults));
+        assert_eq!(
+            (back.run_state_name, back.device_state_name),
+            (s.run_state_name, s.device_state_name)
+        );
+        assert!(back.segment_t_s.is_nan() && back.freq_hz == 0.0);
+        let sp = Setpoint::new(3, 0.003, [1e-3, -2e-3], [0.9e-3, -2e-3], [0.01, f64::NAN]);
+        let back: Setpoint = serde_json::from_slice(&serde_json::to_vec(&sp).unwrap()).unwrap();
+        assert_eq!(back.setpoint_m(), sp.setpoint_m());
+        assert!(back.setpoint_velocity_right_m_s.is_nan());
+        assert!((back.limited_left_m + 1e-4).abs() < 1e-15);
+        let mut e = Event::new(1.5, 1500, EventKind::Fault, "watchdog");
+        e.text = FixedText::from_str_truncated("bus down");
+        let back: Event = serde_json::from_slice(&serde_json::to_vec(&e).unwrap()).unwrap();
+        assert_eq!(back, e);
+        let v = serde_json::to_value(e).unwrap();
+        assert_eq!(
+            (v["kind"].as_str(), v["kind_code"].as_u64()),
+            (Some("fault"), Some(4))
+        );
+        let t = LoopTiming::new(
+            9,
+            0.009,
+            1e-5,
+            2e-5,
+            1,
+            LinkCounts {
+                bus_state: BusState::Passive as u8,
+                error_frames: 3,
+                ..LinkCounts::default()
+            },
+            0,
+        );
+        let v = serde_json::to_value(t).unwrap();
+        assert_eq!(v["bus_state_name"], "passive");
+        assert_eq!(v["error_frames"], 3);
     }
 }

@@ -11,23 +11,29 @@ use std::time::{Duration, Instant};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions, Writer};
 
-use super::sample::{Event, Sample};
-use super::topics::{self, EVENTS, SAMPLE_TOPICS};
+use serde::Serialize;
+
+use super::sample::{Event, ProgramTopics, Sample};
+use super::topics::{self, TopicInfo};
 use super::RecordError;
+
+/// The per-cycle topics every run records, before the events' channel.
+const CYCLE_TOPICS: usize = 5;
 
 /// Where the MCAP `library` header field names us.
 const LIBRARY: &str = concat!("hisrig/", env!("CARGO_PKG_VERSION"));
 
-/// An open recording.
-pub(crate) struct McapSink {
+/// An open recording of a program with topics `X`.
+pub(crate) struct McapSink<X> {
     path: PathBuf,
     writer: Writer<BufWriter<File>>,
-    sample_channels: [u16; SAMPLE_TOPICS.len()],
+    sample_channels: [u16; CYCLE_TOPICS],
     /// `/hpu/status`, when the run watches an HPU.
     hpu_channel: Option<u16>,
-    /// `/hil/state`, in a hardware-in-the-loop run.
-    hil_channel: Option<u16>,
+    /// The program's own topics.
+    program_channels: Vec<u16>,
     event_channel: u16,
+    _program: std::marker::PhantomData<X>,
     buf: Vec<u8>,
     run_start_unix_ns: u64,
     chunk_interval_s: f64,
@@ -49,7 +55,7 @@ pub(crate) struct McapSink {
     pub(crate) missing_cycles: u64,
 }
 
-impl McapSink {
+impl<X: ProgramTopics> McapSink<X> {
     /// Creates the file, writes the header, the caller's metadata and the channels, and
     /// flushes, so even a recording killed right away has them.
     pub(crate) fn create(
@@ -59,7 +65,6 @@ impl McapSink {
         metadata: &[(String, BTreeMap<String, String>)],
         start_metadata: BTreeMap<String, String>,
         hpu: bool,
-        hil: bool,
     ) -> Result<Self, RecordError> {
         let file = File::create(path).map_err(|source| RecordError::Create {
             path: path.to_path_buf(),
@@ -101,40 +106,40 @@ impl McapSink {
                 metadata: start_metadata,
             })
             .map_err(mcap_err)?;
-        let mut channel = |topic: &topics::Topic| -> Result<u16, RecordError> {
-            let schema = topic.json_schema_bytes();
+        let mut channel = |topic: &TopicInfo| -> Result<u16, RecordError> {
             let schema_id = writer
-                .add_schema(topic.schema_name, "jsonschema", &schema)
+                .add_schema(topic.schema_name, "jsonschema", &topic.schema)
                 .map_err(mcap_err)?;
             let mut meta = BTreeMap::new();
             meta.insert("description".to_string(), topic.description.to_string());
             writer
-                .add_channel(schema_id, topic.topic, "json", &meta)
+                .add_channel(schema_id, topic.name, "json", &meta)
                 .map_err(mcap_err)
         };
-        let mut sample_channels = [0u16; SAMPLE_TOPICS.len()];
-        for (id, topic) in sample_channels.iter_mut().zip(SAMPLE_TOPICS.iter()) {
+        let core = topics::core();
+        let mut sample_channels = [0u16; CYCLE_TOPICS];
+        for (id, topic) in sample_channels.iter_mut().zip(core.iter()) {
             *id = channel(topic)?;
         }
-        let event_channel = channel(&EVENTS)?;
+        let event_channel = channel(&core[CYCLE_TOPICS])?;
         let hpu_channel = if hpu {
-            Some(channel(&topics::HPU)?)
+            Some(channel(&topics::hpu())?)
         } else {
             None
         };
-        let hil_channel = if hil {
-            Some(channel(&topics::HIL)?)
-        } else {
-            None
-        };
+        let mut program_channels = Vec::new();
+        for topic in X::topics() {
+            program_channels.push(channel(&topic)?);
+        }
         writer.flush().map_err(mcap_err)?;
         Ok(McapSink {
             path: path.to_path_buf(),
             writer,
             sample_channels,
             hpu_channel,
-            hil_channel,
+            program_channels,
             event_channel,
+            _program: std::marker::PhantomData,
             buf: Vec::with_capacity(1024),
             run_start_unix_ns,
             chunk_interval_s,
@@ -186,38 +191,58 @@ impl McapSink {
         self.run_start_unix_ns.saturating_add(offset_ns)
     }
 
-    /// Writes the five sample messages of `s`; `backlog` is what still waits in the queue.
-    pub(crate) fn write_sample(&mut self, s: &Sample, backlog: u64) -> Result<(), RecordError> {
-        let log_time = self.log_time_ns(s.t_s);
+    /// Serialises `msg` into the message buffer.
+    fn encode(&mut self, msg: &impl Serialize) {
+        self.buf.clear();
+        // Plain structs of numbers and fixed texts into a Vec: cannot fail.
+        let r = serde_json::to_writer(&mut self.buf, msg);
+        debug_assert!(r.is_ok());
+    }
+
+    /// Writes the messages of `s`; `backlog` is what still waits in the queue.
+    pub(crate) fn write_sample(&mut self, s: &Sample<X>, backlog: u64) -> Result<(), RecordError> {
+        let cycle = s.cycle();
+        let t_s = s.t_s();
+        let log_time = self.log_time_ns(t_s);
         // MCAP sequences are 32 bits: wraps after 49 days at 1 kHz.
-        let sequence = s.cycle as u32;
-        for i in 0..self.sample_channels.len() {
-            topics::sample_json(i, s, backlog, &mut self.buf);
-            self.write_buf(self.sample_channels[i], sequence, log_time)?;
-        }
+        let sequence = cycle as u32;
+        let mut timing = s.timing;
+        timing.recorder_backlog_samples = backlog;
+        let ch = self.sample_channels;
+        self.encode(&s.setpoint);
+        self.write_buf(ch[0], sequence, log_time)?;
+        self.encode(&s.measured);
+        self.write_buf(ch[1], sequence, log_time)?;
+        self.encode(&s.pressures);
+        self.write_buf(ch[2], sequence, log_time)?;
+        self.encode(&s.state);
+        self.write_buf(ch[3], sequence, log_time)?;
+        self.encode(&timing);
+        self.write_buf(ch[4], sequence, log_time)?;
         // The HPU's status from its first reading on.
-        if let (Some(channel_id), true) = (self.hpu_channel, s.hpu_status_age_s.is_finite()) {
-            topics::hpu_json(s, &mut self.buf);
+        if let (Some(channel_id), Some(h)) = (self.hpu_channel, &s.hpu) {
+            self.encode(h);
             self.write_buf(channel_id, sequence, log_time)?;
         }
-        if let Some(channel_id) = self.hil_channel {
-            topics::hil_json(s, &mut self.buf);
-            self.write_buf(channel_id, sequence, log_time)?;
+        for i in 0..self.program_channels.len() {
+            if s.program.write_json(i, &mut self.buf) {
+                self.write_buf(self.program_channels[i], sequence, log_time)?;
+            }
         }
         self.dirty = true;
         self.samples_written += 1;
         if let Some(last) = self.last_cycle {
-            if s.cycle != last.wrapping_add(1) {
+            if cycle != last.wrapping_add(1) {
                 self.cycle_gaps += 1;
-                self.missing_cycles += s.cycle.saturating_sub(last.wrapping_add(1));
+                self.missing_cycles += cycle.saturating_sub(last.wrapping_add(1));
             }
         }
-        self.first_cycle.get_or_insert(s.cycle);
-        self.last_cycle = Some(s.cycle);
-        self.last_t_s = Some(s.t_s);
+        self.first_cycle.get_or_insert(cycle);
+        self.last_cycle = Some(cycle);
+        self.last_t_s = Some(t_s);
         match self.last_close_t_s {
-            None => self.last_close_t_s = Some(s.t_s),
-            Some(t) if s.t_s - t >= self.chunk_interval_s => self.close_chunk()?,
+            None => self.last_close_t_s = Some(t_s),
+            Some(t) if t_s - t >= self.chunk_interval_s => self.close_chunk()?,
             Some(_) => {}
         }
         Ok(())
@@ -226,7 +251,7 @@ impl McapSink {
     /// Writes one `/safety/events` message.
     pub(crate) fn write_event(&mut self, e: &Event) -> Result<(), RecordError> {
         let log_time = self.log_time_ns(e.t_s);
-        topics::event_json(e, &mut self.buf);
+        self.encode(e);
         self.write_buf(self.event_channel, self.events_written as u32, log_time)?;
         self.dirty = true;
         self.events_written += 1;

@@ -24,6 +24,9 @@ use hisrig_safety::{
 pub use outcome::{Outcome, Shared};
 pub use program::{ProgramStep, TestProgram};
 
+use crate::record::topics::{
+    HisPressures, HpuStatus, LinkCounts, LoopTiming, Measured, RigState, Setpoint,
+};
 use crate::record::{Event, EventKind, FixedText, RecorderProducer, Sample};
 use crate::rt::cycle::{Control, CycleTiming, Task};
 
@@ -52,11 +55,11 @@ enum Phase {
 const ARM_TIMEOUT_S: f64 = 3.0;
 
 /// The tick of a run of test program `P`.
-pub struct RigTask<P> {
+pub struct RigTask<P: TestProgram> {
     device: Box<dyn Device + Send>,
     supervisor: Supervisor,
     program: P,
-    recorder: RecorderProducer,
+    recorder: RecorderProducer<P::Topics>,
     shared: Arc<Shared>,
     phase: Phase,
     rate_hz: f64,
@@ -76,7 +79,7 @@ impl<P: TestProgram> RigTask<P> {
         device: Box<dyn Device + Send>,
         supervisor: Supervisor,
         program: P,
-        recorder: RecorderProducer,
+        recorder: RecorderProducer<P::Topics>,
         shared: Arc<Shared>,
         rate_hz: f64,
     ) -> Self {
@@ -131,7 +134,7 @@ impl<P: TestProgram> RigTask<P> {
     }
 
     /// The recorder's producer (to read its drop count at the end) and the program.
-    pub fn into_parts(self) -> (RecorderProducer, P) {
+    pub fn into_parts(self) -> (RecorderProducer<P::Topics>, P) {
         (self.recorder, self.program)
     }
 
@@ -151,12 +154,8 @@ impl<P: TestProgram> RigTask<P> {
     }
 
     fn event(&mut self, t: &CycleTiming, kind: EventKind, text: &FixedText) {
-        let e = Event {
-            t_s: t.t_s,
-            cycle: t.cycle,
-            kind,
-            text: *text,
-        };
+        let mut e = Event::new(t.t_s, t.cycle, kind, "");
+        e.text = *text;
         self.recorder.event(&e);
     }
 
@@ -386,53 +385,80 @@ impl<P: TestProgram> Task for RigTask<P> {
             .store(controller_state as u8, Ordering::Relaxed);
         self.record_events(t, &d);
 
-        let mut s = Sample::unknown(t.cycle, now);
-        s.requested_m = requested;
-        s.setpoint_m = [d.setpoints[0].position_m, d.setpoints[1].position_m];
-        s.setpoint_velocity_m_s = [d.setpoints[0].velocity_m_s, d.setpoints[1].velocity_m_s];
+        let (cycle, sent) = (t.cycle, d.setpoints);
+        let sent_m = sent.map(|s| s.position_m);
+        let (mut position_m, mut force_n, mut age_s) =
+            ([f64::NAN; 2], [f64::NAN; 2], [f64::NAN; 2]);
         for i in 0..2 {
             if let Some(fb) = m.feedback[i] {
-                s.measured_position_m[i] = fb.value.position_m.unwrap_or(f64::NAN);
-                s.measured_force_n[i] = fb.value.force_n.unwrap_or(f64::NAN);
-                s.feedback_age_s[i] = now - fb.received_s;
+                position_m[i] = fb.value.position_m.unwrap_or(f64::NAN);
+                force_n[i] = fb.value.force_n.unwrap_or(f64::NAN);
+                age_s[i] = now - fb.received_s;
             }
         }
-        if m.pressures_received_s.is_some() {
-            s.pressures_pa = m.pressures_pa;
-        }
-        s.run_state = controller_state as u8;
-        if let Some(st) = m.status {
-            s.device_state = st.value.state as u8;
-            s.device_faults = st.value.faults.0;
-        }
-        self.program
-            .fill(&mut s, matches!(self.phase, Phase::Running { .. }));
-        s.wake_latency_s = t.wake_latency_s;
-        s.compute_s = t.last_compute_s;
-        s.overruns = t.overruns;
+        let pressures_pa = match m.pressures_received_s {
+            Some(_) => m.pressures_pa,
+            None => [f64::NAN; 6],
+        };
+        let (device_state, device_faults) = m
+            .status
+            .map_or((0, 0), |st| (st.value.state as u8, st.value.faults.0));
+        let running = matches!(self.phase, Phase::Running { .. });
         let l = &m.link;
-        s.rx_accepted = l.rx_accepted;
-        s.rx_refused = l.rx_refused;
-        s.rx_lost = l.rx_lost;
-        s.tx_queue_full = l.tx_queue_full;
-        s.tx_errors = l.tx_errors;
-        s.rx_errors = l.rx_errors;
-        s.error_frames = l.error_frames;
-        s.foreign_frames = l.foreign_frames;
-        s.bus_state = l.bus as u8;
-        s.queue_full_drops = self.recorder.dropped();
-        if let (Some((_, Some(h))), Some(received_s)) = (&self.hpu, hpu_received_s) {
-            let st = &h.status;
-            s.hpu_supply_pressure_pa = st.supply_pressure_pa;
-            s.hpu_return_pressure_pa = st.return_pressure_pa;
-            s.hpu_oil_temperature_c = st.oil_temperature_c;
-            // The age the supervisor judged this cycle.
-            s.hpu_status_age_s = now - received_s;
-            s.hpu_alarms = st.alarms;
-            s.hpu_interlock = st.interlock;
-            s.hpu_pump = st.pump as u8;
-            s.hpu_polls_failed = h.polls_failed;
-        }
+        let link = LinkCounts {
+            rx_accepted: l.rx_accepted,
+            rx_refused: l.rx_refused,
+            rx_lost: l.rx_lost,
+            tx_queue_full: l.tx_queue_full,
+            tx_errors: l.tx_errors,
+            rx_errors: l.rx_errors,
+            error_frames: l.error_frames,
+            foreign_frames: l.foreign_frames,
+            bus_state: l.bus as u8,
+        };
+        let hpu = match (&self.hpu, hpu_received_s) {
+            (Some((_, Some(h))), Some(received_s)) => {
+                let st = &h.status;
+                Some(HpuStatus {
+                    cycle,
+                    t_s: now,
+                    supply_pressure_pa: st.supply_pressure_pa,
+                    return_pressure_pa: st.return_pressure_pa,
+                    oil_temperature_c: st.oil_temperature_c,
+                    // The age the supervisor judged this cycle.
+                    status_age_s: now - received_s,
+                    alarms: st.alarms,
+                    interlock: st.interlock,
+                    pump: st.pump as u8,
+                    polls_failed: h.polls_failed,
+                })
+            }
+            _ => None,
+        };
+        let s = Sample {
+            setpoint: Setpoint::new(cycle, now, requested, sent_m, sent.map(|s| s.velocity_m_s)),
+            measured: Measured::new(cycle, now, position_m, force_n, age_s, sent_m),
+            pressures: HisPressures::new(cycle, now, pressures_pa),
+            state: RigState::new(
+                cycle,
+                now,
+                controller_state as u8,
+                device_state,
+                device_faults,
+                self.program.position(running),
+            ),
+            timing: LoopTiming::new(
+                cycle,
+                now,
+                t.wake_latency_s,
+                t.last_compute_s,
+                t.overruns,
+                link,
+                self.recorder.dropped(),
+            ),
+            hpu,
+            program: self.program.topics(cycle, now, running),
+        };
         self.recorder.push(&s);
 
         if self.phase == Phase::Done {

@@ -9,15 +9,112 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use hisrig_drivers::protocol::DeviceFaults;
+use hisrig_runtime::record::topics::{
+    HisPressures, LinkCounts, LoopTiming, Measured, ProgramPosition, RigState, Setpoint,
+};
 use hisrig_runtime::record::{Event, EventKind, Sample};
 use serde_json::Value;
 
 /// Loop period, seconds.
 pub const PERIOD_S: f64 = 1e-3;
 
-/// A deterministic synthetic sample for `cycle`: a 1.5 Hz roll clipped at 10 mm, no
-/// feedback (NaN) for the first three cycles, a watchdog fault now and then.
-pub fn synth(cycle: u64) -> Sample {
+/// The values of one synthetic cycle, flat, as the tests compare them with what
+/// is read back (independently of the recorder's own types).
+#[derive(Clone, Copy, Debug)]
+pub struct Synth {
+    pub cycle: u64,
+    pub t_s: f64,
+    pub requested_m: [f64; 2],
+    pub setpoint_m: [f64; 2],
+    pub setpoint_velocity_m_s: [f64; 2],
+    pub measured_position_m: [f64; 2],
+    pub measured_force_n: [f64; 2],
+    pub feedback_age_s: [f64; 2],
+    pub pressures_pa: [f64; 6],
+    pub run_state: u8,
+    pub device_state: u8,
+    pub device_faults: u16,
+    pub motion: u8,
+    pub segment: u32,
+    pub freq_hz: f64,
+    pub segment_t_s: f64,
+    pub wake_latency_s: f64,
+    pub compute_s: f64,
+    pub overruns: u64,
+    pub rx_accepted: u64,
+    pub rx_refused: u64,
+    pub rx_lost: u64,
+    pub tx_queue_full: u64,
+    pub tx_errors: u64,
+    pub rx_errors: u64,
+    pub error_frames: u64,
+    pub foreign_frames: u64,
+    pub bus_state: u8,
+    pub queue_full_drops: u64,
+}
+
+impl Synth {
+    /// The recorder's sample of these values.
+    pub fn sample(&self) -> Sample {
+        let (c, t) = (self.cycle, self.t_s);
+        Sample {
+            setpoint: Setpoint::new(
+                c,
+                t,
+                self.requested_m,
+                self.setpoint_m,
+                self.setpoint_velocity_m_s,
+            ),
+            measured: Measured::new(
+                c,
+                t,
+                self.measured_position_m,
+                self.measured_force_n,
+                self.feedback_age_s,
+                self.setpoint_m,
+            ),
+            pressures: HisPressures::new(c, t, self.pressures_pa),
+            state: RigState::new(
+                c,
+                t,
+                self.run_state,
+                self.device_state,
+                self.device_faults,
+                ProgramPosition {
+                    motion: self.motion,
+                    segment: self.segment,
+                    freq_hz: self.freq_hz,
+                    segment_t_s: self.segment_t_s,
+                },
+            ),
+            timing: LoopTiming::new(
+                c,
+                t,
+                self.wake_latency_s,
+                self.compute_s,
+                self.overruns,
+                LinkCounts {
+                    rx_accepted: self.rx_accepted,
+                    rx_refused: self.rx_refused,
+                    rx_lost: self.rx_lost,
+                    tx_queue_full: self.tx_queue_full,
+                    tx_errors: self.tx_errors,
+                    rx_errors: self.rx_errors,
+                    error_frames: self.error_frames,
+                    foreign_frames: self.foreign_frames,
+                    bus_state: self.bus_state,
+                },
+                self.queue_full_drops,
+            ),
+            hpu: None,
+            program: (),
+        }
+    }
+}
+
+/// A deterministic synthetic cycle: a 1.5 Hz roll clipped at 10 mm, no feedback
+/// (NaN) for the first three cycles, a watchdog fault now and then.
+pub fn synth(cycle: u64) -> Synth {
     let t = cycle as f64 * PERIOD_S;
     let w = TAU * 1.5;
     let req = 0.012 * (w * t).sin();
@@ -29,7 +126,7 @@ pub fn synth(cycle: u64) -> Sample {
     };
     let no_feedback = cycle < 3;
     let nan2 = [f64::NAN; 2];
-    Sample {
+    Synth {
         cycle,
         t_s: t,
         requested_m: [req, -req],
@@ -82,17 +179,6 @@ pub fn synth(cycle: u64) -> Sample {
         foreign_frames: 0,
         bus_state: 0,
         queue_full_drops: 0,
-        // No HPU in these recordings (the HPU tests cover /hpu/status).
-        hpu_supply_pressure_pa: f64::NAN,
-        hpu_return_pressure_pa: f64::NAN,
-        hpu_oil_temperature_c: f64::NAN,
-        hpu_status_age_s: f64::NAN,
-        hpu_alarms: 0,
-        hpu_interlock: 0,
-        hpu_pump: 0,
-        hpu_polls_failed: 0,
-        // Not a hardware-in-the-loop run (the HIL tests cover /hil/state).
-        hil: hisrig_runtime::record::HilSample::UNKNOWN,
     }
 }
 
@@ -199,7 +285,7 @@ pub fn read_linear(path: &Path) -> Linear {
 
 /// Asserts that a decoded message of `topic` holds the values of `s` (a few fields per
 /// topic, compared exactly: JSON round-trips f64; NaN fields must be absent).
-pub fn assert_message_matches(topic: &str, msg: &Value, s: &Sample) {
+pub fn assert_message_matches(topic: &str, msg: &Value, s: &Synth) {
     let num = |key: &str| -> Option<f64> {
         let v = msg.get(key)?;
         assert!(v.is_number(), "{topic}.{key} = {v}");

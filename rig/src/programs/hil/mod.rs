@@ -8,6 +8,9 @@ pub mod prediction;
 pub mod program;
 pub mod quality;
 pub mod report;
+pub mod state;
+
+pub use state::HilState;
 
 use hisrig_model::compensation::CompensationKind;
 use hisrig_runtime::record::log::RunLog;

@@ -15,9 +15,10 @@ use hisrig_model::wind::LowPass2;
 use hisrig_safety::AbortReason;
 
 use super::quality::Quality;
+use super::state::HilState;
 use crate::scenario::RunOutcome;
 use hisrig_runtime::config::{HilSection, Mapping};
-use hisrig_runtime::record::{EventKind, FixedText, HilSample, Sample};
+use hisrig_runtime::record::{EventKind, FixedText};
 use hisrig_runtime::task::{ProgramStep, TestProgram};
 
 /// The scenario the model runs.
@@ -156,7 +157,7 @@ pub struct HilProgram {
     energy_min_j: f64,
     warned: bool,
     note: Option<(EventKind, FixedText)>,
-    record: HilSample,
+    record: HilState,
     signals: Signals,
 }
 
@@ -202,7 +203,7 @@ impl HilProgram {
             energy_min_j: hil.energy_min_dissipated_j,
             warned: false,
             note: None,
-            record: HilSample::UNKNOWN,
+            record: HilState::UNKNOWN,
             signals: Signals::NAN,
         })
     }
@@ -236,6 +237,8 @@ impl HilProgram {
 }
 
 impl TestProgram for HilProgram {
+    type Topics = HilState;
+
     fn step(&mut self, tick: u64, _now_s: f64, m: &Measurements) -> ProgramStep {
         for i in 0..2 {
             if let Some(fb) = m.feedback[i] {
@@ -245,7 +248,7 @@ impl TestProgram for HilProgram {
                 }
             }
         }
-        self.record = HilSample::UNKNOWN;
+        self.record = HilState::UNKNOWN;
         // After the scenario, the same cosine back to the start position: a safe
         // stop from the strokes the mean wind still held asked for 0.5 m/s and
         // put 36-51 kN on the prototype.
@@ -314,7 +317,7 @@ impl TestProgram for HilProgram {
                 let v0 = [0, 1].map(|i| (p1[i] - p0[i]) / self.dt_s);
                 // This cycle is the return's first: one period on from the last request.
                 self.return_from = Some(([0, 1].map(|i| p1[i] + v0[i] * self.dt_s), v0, tick));
-                self.record = HilSample::UNKNOWN;
+                self.record = HilState::UNKNOWN;
                 return self.step(tick, _now_s, m);
             }
             Step::Rejected { t_s } => return Self::abort(AbortReason::ModelFailed, t_s, f64::NAN),
@@ -333,20 +336,28 @@ impl TestProgram for HilProgram {
             tick == self.approach_ticks,
         );
         let est = self.shaper.estimates();
-        self.record = HilSample {
+        self.record = HilState {
+            cycle: 0,
+            t_s: f64::NAN,
             model_t_s: signals.t_s,
-            desired_m: desired_now,
-            desired_velocity_m_s: self.desired_velocity_m_s,
-            measured_m,
-            command_m,
-            model_force_n: forces_n,
-            twin_force_n: twin_n,
-            tracking_error_m: [
-                desired_now[0] - measured_m[0],
-                desired_now[1] - measured_m[1],
-            ],
-            estimated_delay_s: est.map(|e| e.delay_s),
-            amplitude: est.map(|e| e.amplitude),
+            desired_left_m: desired_now[0],
+            desired_right_m: desired_now[1],
+            desired_velocity_left_m_s: self.desired_velocity_m_s[0],
+            desired_velocity_right_m_s: self.desired_velocity_m_s[1],
+            measured_left_m: measured_m[0],
+            measured_right_m: measured_m[1],
+            command_left_m: command_m[0],
+            command_right_m: command_m[1],
+            model_force_left_n: forces_n[0],
+            model_force_right_n: forces_n[1],
+            twin_force_left_n: twin_n[0],
+            twin_force_right_n: twin_n[1],
+            tracking_error_left_m: desired_now[0] - measured_m[0],
+            tracking_error_right_m: desired_now[1] - measured_m[1],
+            estimated_delay_left_s: est[0].delay_s,
+            estimated_delay_right_s: est[1].delay_s,
+            amplitude_left: est[0].amplitude,
+            amplitude_right: est[1].amplitude,
             energy_added_j: self.quality.energy_added_j(),
             energy_dissipated_j: self.quality.energy_absorbed_j(),
             roll_rad: signals.roll_rad,
@@ -378,10 +389,14 @@ impl TestProgram for HilProgram {
         ProgramStep::Request(request)
     }
 
-    fn fill(&self, sample: &mut Sample, running: bool) {
-        if running {
-            sample.hil = self.record;
-        }
+    fn topics(&self, cycle: u64, t_s: f64, running: bool) -> HilState {
+        let mut h = if running {
+            self.record
+        } else {
+            HilState::UNKNOWN
+        };
+        (h.cycle, h.t_s) = (cycle, t_s);
+        h
     }
 
     fn take_note(&mut self) -> Option<(EventKind, FixedText)> {

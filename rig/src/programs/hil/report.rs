@@ -15,11 +15,12 @@ use hisrig_model::vehicle::Vehicle;
 use serde_json::json;
 
 use super::prediction::{predict, scenario_run, vehicle_config};
+use super::state::HilState;
 use super::HilMeta;
 use crate::plot::{self, Panel, Series};
 use crate::scenario::{self, RunOutcome, Scenario, ScenarioFile, TrainChoice};
 use hisrig_runtime::record::log::RunLog;
-use hisrig_runtime::record::Sample;
+use hisrig_runtime::record::EventKind;
 
 /// Width of the windows the delay is estimated over (s).
 const DELAY_WINDOW_S: f64 = 2.0;
@@ -40,12 +41,16 @@ pub struct HilReport {
     pub out: PathBuf,
 }
 
-/// The scenario cycles of the run, in order.
-fn scenario_rows(log: &RunLog) -> Vec<&Sample> {
-    log.rows
-        .iter()
-        .filter(|r| r.hil.model_t_s.is_finite())
-        .collect()
+/// The scenario cycles of the run (`/hil/state` with a model time), in order.
+fn scenario_rows(log: &RunLog) -> anyhow::Result<Vec<HilState>> {
+    let mut rows: Vec<HilState> = log
+        .topic::<HilState>()
+        .map_err(|e| anyhow::anyhow!("/hil/state does not read back: {e}"))?
+        .into_iter()
+        .filter(|r| r.model_t_s.is_finite())
+        .collect();
+    rows.sort_by_key(|r| r.cycle);
+    Ok(rows)
 }
 
 /// The delay of `measured` behind `command` (s): the lag that maximises the
@@ -97,18 +102,18 @@ pub fn delay_by_correlation(command: &[f64], measured: &[f64], dt_s: f64) -> Opt
 fn replay(
     file: &ScenarioFile,
     meta: &HilMeta,
-    rows: &[&Sample],
+    rows: &[HilState],
 ) -> anyhow::Result<(RunOutcome, f64)> {
     let ws = usize::from(meta.physical_wheelset - 1);
     let mut vehicle = Vehicle::new(&file.vehicle, &vehicle_config(file, Some(ws)))?;
     let mut run = scenario_run(file, meta.scenario, &vehicle)?;
     let mut worst = 0.0f64;
     for r in rows {
-        vehicle.set_external_his_forces(ws, r.hil.model_force_n);
+        vehicle.set_external_his_forces(ws, r.model_force_n());
         match run.step_vehicle(&mut vehicle) {
             Step::Stepped(s) => {
-                if r.hil.roll_rad.is_finite() {
-                    worst = worst.max((s.roll_rad - r.hil.roll_rad).abs());
+                if r.roll_rad.is_finite() {
+                    worst = worst.max((s.roll_rad - r.roll_rad).abs());
                 }
             }
             Step::Done => break,
@@ -153,7 +158,7 @@ pub fn write(mcap: &Path, log: &RunLog, out: &Path) -> anyhow::Result<HilReport>
     let mut file = ScenarioFile::from_toml_str(&meta.scenario_toml, &meta.scenario_source)
         .map_err(|e| anyhow::anyhow!("the recorded scenario file does not load: {e}"))?;
     file.set_duration(meta.scenario, meta.duration_s)?;
-    let rows = scenario_rows(log);
+    let rows = scenario_rows(log)?;
     if rows.is_empty() {
         anyhow::bail!("the run never started its scenario (no /hil/state with a model time)");
     }
@@ -197,17 +202,17 @@ pub fn write(mcap: &Path, log: &RunLog, out: &Path) -> anyhow::Result<HilReport>
     // Tracking over the scenario, both sides together.
     let mut q = super::quality::Quality::default();
     for r in &rows {
-        q.observe(r.hil.desired_m, r.hil.measured_m, r.hil.model_force_n);
+        q.observe(r.desired_m(), r.measured_m(), r.model_force_n());
     }
     let side =
-        |i: usize, f: fn(&Sample, usize) -> f64| rows.iter().map(|r| f(r, i)).collect::<Vec<_>>();
+        |i: usize, f: fn(&HilState, usize) -> f64| rows.iter().map(|r| f(r, i)).collect::<Vec<_>>();
     let commands = [
-        side(0, |r, i| r.hil.command_m[i]),
-        side(1, |r, i| r.hil.command_m[i]),
+        side(0, |r, i| r.command_m()[i]),
+        side(1, |r, i| r.command_m()[i]),
     ];
     let measured = [
-        side(0, |r, i| r.hil.measured_m[i]),
-        side(1, |r, i| r.hil.measured_m[i]),
+        side(0, |r, i| r.measured_m()[i]),
+        side(1, |r, i| r.measured_m()[i]),
     ];
     let delays: Vec<f64> = (0..2)
         .filter_map(|i| delay_by_correlation(&commands[i], &measured[i], dt))
@@ -217,7 +222,7 @@ pub fn write(mcap: &Path, log: &RunLog, out: &Path) -> anyhow::Result<HilReport>
     } else {
         delays.iter().sum::<f64>() / delays.len() as f64
     };
-    let last = rows.last().map(|r| r.hil).unwrap_or_default();
+    let last = rows.last().copied().unwrap_or(HilState::UNKNOWN);
     let train = TrainChoice(hisrig_model::vehicle::TrainType::His);
     let mut indices = scenario::indices_json(&file, meta.scenario, train, &hil, f64::NAN);
     let pred_json = scenario::indices_json(&file, meta.scenario, train, &prediction, f64::NAN);
@@ -242,7 +247,7 @@ pub fn write(mcap: &Path, log: &RunLog, out: &Path) -> anyhow::Result<HilReport>
         obj.insert("estimated_delay_s".into(), finite(estimated_delay_s));
         obj.insert(
             "compensator_delay_s".into(),
-            finite(0.5 * (last.estimated_delay_s[0] + last.estimated_delay_s[1])),
+            finite(0.5 * (last.estimated_delay_left_s + last.estimated_delay_right_s)),
         );
         // The loop's own indicator (measured forces), as recorded.
         obj.insert("energy_added_j".into(), finite(last.energy_added_j));
@@ -295,7 +300,7 @@ fn figures(
     meta: &HilMeta,
     hil: &RunOutcome,
     prediction: &RunOutcome,
-    rows: &[&Sample],
+    rows: &[HilState],
     dt: f64,
 ) -> anyhow::Result<()> {
     let label = format!("HIL ({})", meta.compensation);
@@ -318,13 +323,13 @@ fn figures(
     }
     // Tracking and delay over time, decimated to about 5000 points.
     let every = (rows.len() / 5000).max(1);
-    let pick = |f: &dyn Fn(&Sample) -> f64| -> (Vec<f64>, Vec<f64>) {
+    let pick = |f: &dyn Fn(&HilState) -> f64| -> (Vec<f64>, Vec<f64>) {
         rows.iter()
             .step_by(every)
-            .map(|r| (r.hil.model_t_s, f(r)))
+            .map(|r| (r.model_t_s, f(r)))
             .unzip()
     };
-    let series = |name: &str, f: &dyn Fn(&Sample) -> f64, colour: usize, dashed: bool| {
+    let series = |name: &str, f: &dyn Fn(&HilState) -> f64, colour: usize, dashed: bool| {
         let (x, y) = pick(f);
         Series {
             label: name.into(),
@@ -342,8 +347,8 @@ fn figures(
             x_label: "model time [s]".into(),
             y_label: "stroke [mm]".into(),
             series: vec![
-                series("desired", &|r| r.hil.desired_m[i] * 1e3, 0, false),
-                series("measured", &|r| r.hil.measured_m[i] * 1e3, 1, true),
+                series("desired", &|r| r.desired_m()[i] * 1e3, 0, false),
+                series("measured", &|r| r.measured_m()[i] * 1e3, 1, true),
             ],
             ..Default::default()
         });
@@ -353,8 +358,8 @@ fn figures(
         x_label: "model time [s]".into(),
         y_label: "error [mm]".into(),
         series: vec![
-            series("left", &|r| r.hil.tracking_error_m[0] * 1e3, 0, false),
-            series("right", &|r| r.hil.tracking_error_m[1] * 1e3, 1, false),
+            series("left", &|r| r.tracking_error_m()[0] * 1e3, 0, false),
+            series("right", &|r| r.tracking_error_m()[1] * 1e3, 1, false),
         ],
         ..Default::default()
     });
@@ -362,10 +367,10 @@ fn figures(
     let window = ((DELAY_WINDOW_S / dt) as usize).max(20);
     let (mut wx, mut wy) = (Vec::new(), Vec::new());
     for chunk in rows.chunks(window) {
-        let c: Vec<f64> = chunk.iter().map(|r| r.hil.command_m[0]).collect();
-        let m: Vec<f64> = chunk.iter().map(|r| r.hil.measured_m[0]).collect();
+        let c: Vec<f64> = chunk.iter().map(|r| r.command_m()[0]).collect();
+        let m: Vec<f64> = chunk.iter().map(|r| r.measured_m()[0]).collect();
         if let Some(d) = delay_by_correlation(&c, &m, dt) {
-            wx.push(chunk[chunk.len() / 2].hil.model_t_s);
+            wx.push(chunk[chunk.len() / 2].model_t_s);
             wy.push(d * 1e3);
         }
     }
@@ -374,12 +379,7 @@ fn figures(
         x_label: "model time [s]".into(),
         y_label: "delay [ms]".into(),
         series: vec![
-            series(
-                "compensator",
-                &|r| r.hil.estimated_delay_s[0] * 1e3,
-                0,
-                false,
-            ),
+            series("compensator", &|r| r.estimated_delay_s()[0] * 1e3, 0, false),
             Series {
                 label: format!("correlation over {DELAY_WINDOW_S} s"),
                 x: wx,
@@ -395,10 +395,10 @@ fn figures(
         x_label: "model time [s]".into(),
         y_label: "energy [J]".into(),
         series: vec![
-            series("added by the loop", &|r| r.hil.energy_added_j, 0, false),
+            series("added by the loop", &|r| r.energy_added_j, 0, false),
             series(
                 "absorbed by the prototype",
-                &|r| r.hil.energy_dissipated_j,
+                &|r| r.energy_dissipated_j,
                 1,
                 false,
             ),
@@ -474,7 +474,11 @@ fn markdown(r: &HilReport, mcap: &Path, log: &RunLog) -> String {
         }
     );
     let _ = writeln!(s, "## Safety events\n");
-    for e in log.events.iter().filter(|e| e.kind != "state_change") {
+    for e in log
+        .events
+        .iter()
+        .filter(|e| e.kind != EventKind::StateChange)
+    {
         let _ = writeln!(s, "- {:.3} s {}: {}", e.t_s, e.kind, e.text);
     }
     if !r.notes.is_empty() {

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use hisrig_drivers::device::Measurements;
 use hisrig_model::signals::Motion;
-use hisrig_runtime::record::Sample;
+use hisrig_runtime::record::topics::ProgramPosition;
 use hisrig_runtime::task::{ProgramStep, TestProgram};
 
 pub use excitation::Program;
@@ -60,6 +60,8 @@ impl SweepProgram {
 }
 
 impl TestProgram for SweepProgram {
+    type Topics = ();
+
     fn step(&mut self, tick: u64, _now_s: f64, _m: &Measurements) -> ProgramStep {
         let tp = tick as f64 / self.rate_hz;
         let Some(s) = self.program.sample(tp) else {
@@ -83,9 +85,16 @@ impl TestProgram for SweepProgram {
         ProgramStep::Request([st.z_l_m, st.z_r_m])
     }
 
-    fn fill(&self, s: &mut Sample, running: bool) {
-        if running {
-            (s.motion, s.segment, s.freq_hz, s.segment_t_s) = self.current;
+    fn position(&self, running: bool) -> ProgramPosition {
+        if !running {
+            return ProgramPosition::NONE;
+        }
+        let (motion, segment, freq_hz, segment_t_s) = self.current;
+        ProgramPosition {
+            motion,
+            segment,
+            freq_hz,
+            segment_t_s,
         }
     }
 }
