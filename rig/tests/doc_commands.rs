@@ -139,3 +139,47 @@ fn documented_commands_are_commands_the_binary_takes() {
         bad.join("\n")
     );
 }
+
+/// The documented commands that need no file, device or port and take a second
+/// as written, run as written: they must exit 0. (The others run in their own
+/// tests: the sweep in `sweep_cli`, the report in `report_cli`, the HIL in
+/// `hil_cli`, the HPU in `hpu_cli`, ...)
+#[test]
+fn the_quick_documented_commands_run_as_written() {
+    let root = root();
+    let mut files = vec![root.join("README.md")];
+    markdown_files(&root.join("docs/src"), &mut files);
+    let quick: [[&str; 2]; 2] = [["can", "busload"], ["vehicle", "modes"]];
+    let mut ran = 0;
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        for (line, words) in commands(&text) {
+            let synopsis = words
+                .iter()
+                .any(|w| w.contains('[') || w.contains('|') || w == "...");
+            let is_quick = quick
+                .iter()
+                .any(|q| words.len() >= 2 && words[0] == q[0] && words[1] == q[1]);
+            // A command naming a file of the reader's own is not runnable here.
+            let names_a_file = words
+                .iter()
+                .any(|w| w.ends_with(".toml") || w.ends_with(".csv"));
+            if synopsis || !is_quick || names_a_file {
+                continue;
+            }
+            let o = std::process::Command::new(env!("CARGO_BIN_EXE_hisrig"))
+                .args(&words)
+                .output()
+                .unwrap();
+            assert!(
+                o.status.success(),
+                "{}: `{line}` exited {:?}: {}",
+                f.display(),
+                o.status.code(),
+                String::from_utf8_lossy(&o.stderr)
+            );
+            ran += 1;
+        }
+    }
+    assert!(ran >= 3, "only {ran} quick documented commands ran");
+}

@@ -13,6 +13,8 @@
 use std::fmt::Write as _;
 
 use hisrig_drivers::hisrig_can::HisrigCanDevice;
+use hisrig_drivers::protocol::catalog::MESSAGES;
+use hisrig_drivers::protocol::e2e::CounterSender;
 use hisrig_drivers::protocol::{Frame, Message};
 use hisrig_drivers::simdev::SimDevice;
 use hisrig_drivers::transport::memory::{self, MemoryPort};
@@ -33,6 +35,8 @@ pub struct Lockstep<P: TestProgram> {
     port: MemoryPort,
     queue: RecorderQueue<P::Topics>,
     frames: Vec<Frame>,
+    /// Alive counters of the messages the test sends itself.
+    counters: [CounterSender; MESSAGES.len()],
     timing: CycleTiming,
     /// The next tick's deadline, in periods.
     deadline_k: u64,
@@ -81,6 +85,7 @@ impl<P: TestProgram> Lockstep<P> {
             port,
             queue,
             frames: Vec::with_capacity(64),
+            counters: [CounterSender::default(); MESSAGES.len()],
             timing: CycleTiming::default(),
             deadline_k: 0,
             stall_s: 0.0,
@@ -123,14 +128,26 @@ impl<P: TestProgram> Lockstep<P> {
         &mut self.sim
     }
 
-    /// Sends a message to the simulated device as the controller would (e.g.
-    /// SIM_FAULT); it arrives at the device's next step.
+    /// Sends the simulated device a message that only the test sends (SIM_FAULT),
+    /// with its own alive counter; it takes effect at once. A message the
+    /// controller sends too (a command) would collide with the controller's
+    /// counter and be refused as a repeat: press the device's e-stop button with
+    /// [`Lockstep::press_estop`] instead of commanding EStop.
     pub fn send_to_device(&mut self, msg: &Message) {
-        // The lockstep bus never fills: it is drained every device step.
+        let index = MESSAGES
+            .iter()
+            .position(|m| m.id == msg.def().id)
+            .unwrap_or(0);
         let frame = msg
-            .encode(0)
+            .encode(self.counters[index].advance())
             .expect("a message the protocol defines encodes");
         self.sim.receive(self.sim_t_s, &frame);
+    }
+
+    /// Presses the simulated device's own e-stop button (its hardware input):
+    /// the device goes EStop at once and reports it in its next status.
+    pub fn press_estop(&mut self) {
+        self.sim.press_estop();
     }
 
     /// True once the task has stopped (its outcome is set).

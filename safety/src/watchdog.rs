@@ -456,7 +456,8 @@ mod tests {
     fn error_frames_refused_sends_and_io_errors_each_have_their_rate() {
         let l = Limits::default();
         type Set = fn(&mut LinkCounters, u64);
-        let kinds: [(Set, fn(&Cause) -> bool); 3] = [
+        type Is = fn(&Cause) -> bool;
+        let kinds: [(Set, Is); 3] = [
             (
                 |c, n| c.error_frames = n,
                 |c| matches!(c, Cause::BusErrors { .. }),

@@ -338,6 +338,15 @@ impl SimDevice {
         &self.his_out
     }
 
+    /// The device's own e-stop button (the hardware input of a real rig's e-stop
+    /// chain, not a command): EStop at once, as the EStop command does.
+    pub fn press_estop(&mut self) {
+        self.state = DeviceState::EStop;
+        self.latched |= DeviceFaults::ESTOP;
+        self.disabling = false;
+        self.lock();
+    }
+
     /// Switches a fault injection on or off; the same effect as a SIM_FAULT frame.
     pub fn set_fault(&mut self, kind: SimFaultKind, active: bool, value: i32) {
         self.injection.apply(kind, active, value);

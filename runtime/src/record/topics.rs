@@ -517,13 +517,13 @@ impl RigState {
             cycle,
             t_s,
             run_state,
-            run_state_name: Label::of(run_state_name(run_state)),
+            run_state_name: Label(run_state_name(run_state)),
             device_state,
-            device_state_name: Label::of(device_state_name(device_state)),
+            device_state_name: Label(device_state_name(device_state)),
             device_faults,
             device_fault_names: FaultNames(device_faults),
             motion: p.motion,
-            motion_name: Label::of(motion_name(p.motion)),
+            motion_name: Label(motion_name(p.motion)),
             segment: p.segment,
             freq_hz: p.freq_hz,
             segment_t_s: p.segment_t_s,
@@ -643,7 +643,7 @@ impl LoopTiming {
             error_frames: link.error_frames,
             foreign_frames: link.foreign_frames,
             bus_state: link.bus_state,
-            bus_state_name: Label::of(bus_state_name(link.bus_state)),
+            bus_state_name: Label(bus_state_name(link.bus_state)),
             queue_full_drops,
             recorder_backlog_samples: 0,
         }
@@ -919,6 +919,20 @@ mod tests {
         assert_eq!(device_state_name(9), "unknown");
         assert_eq!(bus_state_name(4), "down");
         assert_eq!(motion_name(2), "heave");
+    }
+
+    #[test]
+    fn every_state_name_is_a_label() {
+        let names = ControllerState::ALL
+            .iter()
+            .map(|s| s.name())
+            .chain(DeviceState::ALL.iter().map(|s| s.name()))
+            .chain(BusState::ALL.iter().map(|s| s.name()))
+            .chain((0..3).map(motion_name));
+        for n in names {
+            assert_eq!(Label::of(n).as_str(), n);
+        }
+        assert_eq!(Label::of("no such state").as_str(), "unknown");
     }
 
     #[test]
