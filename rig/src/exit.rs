@@ -107,6 +107,7 @@ impl From<RuntimeError> for CommandError {
     fn from(e: RuntimeError) -> Self {
         match e {
             RuntimeError::Config(m) => CommandError::Usage(m),
+            RuntimeError::StartUp(m) => CommandError::Ended(ExitStatus::NotArmed, m),
             other => CommandError::Failed(other.into()),
         }
     }

@@ -19,6 +19,11 @@ pub enum RuntimeError {
         /// Why.
         reason: String,
     },
+    /// The device opened but its start-up checks failed (identity, configuration,
+    /// boot-up): nothing moved. The message names the node, the object and the
+    /// code where the device has them.
+    #[error("device start-up failed: {0}")]
+    StartUp(String),
     /// The HPU poller could not be started.
     #[error("cannot start the HPU poller: {0}")]
     Hpu(String),

@@ -19,6 +19,7 @@
 //! ([`RecorderConfig::metadata`]), `recording_start` at the start and `recording` (counts,
 //! drops) at the end. `rig/tests/read_mcap.py` reads a recording back with Python's `mcap`.
 
+mod event;
 pub mod log;
 mod sample;
 mod topic;
@@ -32,7 +33,8 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-pub use sample::{Event, EventKind, FixedText, ProgramTopics, Sample, FIXED_TEXT_CAPACITY};
+pub use event::{Event, EventKind, FixedText, FIXED_TEXT_CAPACITY};
+pub use sample::{ProgramTopics, Sample};
 
 use writer::McapSink;
 

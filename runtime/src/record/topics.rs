@@ -14,7 +14,6 @@ use serde::de::{Deserializer, SeqAccess, Visitor};
 use serde::ser::{SerializeSeq, Serializer};
 use serde::{Deserialize, Serialize};
 
-use super::sample::{EventKind, FixedText};
 pub use super::topic::{nan, unknown, FieldInfo, FieldType, Topic, TopicInfo};
 
 /// A state's or kind's name as recorded: one of a fixed set of words, so the
@@ -690,62 +689,6 @@ impl Topic for HpuStatus {
     const DESCRIPTION: &'static str = "Hydraulic power unit: pressures, oil temperature, alarms, interlocks, pump (left out until its first status)";
 }
 
-/// `/safety/events`: the loop's [`Event`](super::Event) is this message.
-impl Topic for super::Event {
-    const NAME: &'static str = "/safety/events";
-    const SCHEMA_NAME: &'static str = "hisrig.SafetyEvent";
-    const DESCRIPTION: &'static str =
-        "Safety and run events (state changes, faults, limits applied, safe stops)";
-}
-
-impl Serialize for FixedText {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(self.as_str())
-    }
-}
-
-impl<'de> Deserialize<'de> for FixedText {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let text = String::deserialize(d)?;
-        Ok(FixedText::from_str_truncated(&text))
-    }
-}
-
-impl JsonSchema for FixedText {
-    fn schema_name() -> std::borrow::Cow<'static, str> {
-        "FixedText".into()
-    }
-    fn json_schema(_: &mut SchemaGenerator) -> Schema {
-        json_schema!({"type": "string"})
-    }
-}
-
-impl Serialize for EventKind {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(self.name())
-    }
-}
-
-impl<'de> Deserialize<'de> for EventKind {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let word = String::deserialize(d)?;
-        EventKind::ALL
-            .iter()
-            .find(|k| k.name() == word)
-            .copied()
-            .ok_or_else(|| serde::de::Error::custom(format!("unknown event kind {word}")))
-    }
-}
-
-impl JsonSchema for EventKind {
-    fn schema_name() -> std::borrow::Cow<'static, str> {
-        "EventKind".into()
-    }
-    fn json_schema(_: &mut SchemaGenerator) -> Schema {
-        json_schema!({"type": "string"})
-    }
-}
-
 /// The topics every run records, in channel order: the five per-cycle ones, then
 /// the events (`/hpu/status` follows when the run watches an HPU).
 pub fn core() -> Vec<TopicInfo> {
@@ -755,7 +698,7 @@ pub fn core() -> Vec<TopicInfo> {
         TopicInfo::of::<HisPressures>(),
         TopicInfo::of::<RigState>(),
         TopicInfo::of::<LoopTiming>(),
-        TopicInfo::of::<super::Event>(),
+        TopicInfo::of::<super::event::Event>(),
     ]
 }
 
@@ -767,7 +710,7 @@ pub fn hpu() -> TopicInfo {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::Event;
+    use crate::record::{Event, EventKind, FixedText};
     use serde_json::{json, Value};
 
     fn keys(json: &[u8]) -> Vec<String> {

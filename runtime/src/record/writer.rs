@@ -13,7 +13,8 @@ use mcap::{Compression, WriteOptions, Writer};
 
 use serde::Serialize;
 
-use super::sample::{Event, ProgramTopics, Sample};
+use super::event::Event;
+use super::sample::{ProgramTopics, Sample};
 use super::topics::{self, TopicInfo};
 use super::RecordError;
 
