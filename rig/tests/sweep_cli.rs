@@ -19,7 +19,10 @@ fn a_short_sweep_runs_safely_and_is_recorded() {
 
     let mcap = out.join("run.mcap");
     let r = Command::new("python3")
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/read_mcap.py"))
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../runtime/tests/read_mcap.py"
+        ))
         .arg(&mcap)
         .output()
         .expect("python3 with mcap is needed (./run-tests installs it)");

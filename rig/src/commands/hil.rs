@@ -70,15 +70,7 @@ fn compensation_kind(text: &str) -> Result<CompensationKind, CommandError> {
 
 /// The effective rig config: the file (or defaults) with the command line on top.
 pub fn effective_config(args: &Args) -> Result<RigConfig, CommandError> {
-    let mut cfg = match &args.config {
-        Some(p) => RigConfig::load(p).map_err(|e| CommandError::Usage(e.0))?,
-        None => RigConfig::default(),
-    };
-    if let Some(d) = &args.device {
-        cfg.rig.device = d
-            .parse()
-            .map_err(|e| CommandError::Usage(format!("--device = {e}")))?;
-    }
+    let mut cfg = super::rig_config(args.config.as_deref(), args.device.as_deref())?;
     if let Some(w) = args.physical_wheelset {
         cfg.hil.physical_wheelset = w;
     }

@@ -10,14 +10,15 @@
 //! killed with SIGKILL loses at most that interval. [`RecorderThread::finish`], called
 //! after the producer is dropped, drains what is left and writes the summary and index.
 //!
-//! Topics (JSON, schema encoding `jsonschema`), one message per sample except events:
-//! `/rig/setpoint`, `/rig/measured`, `/his/pressures`, `/rig/state`, `/loop/timing`,
-//! `/safety/events`. Log and publish times are ns since the Unix epoch: the run start
+//! Topics (JSON, schema encoding `jsonschema`), one Rust type each ([`topics`]), one
+//! message per sample except events: `/rig/setpoint`, `/rig/measured`,
+//! `/his/pressures`, `/rig/state`, `/loop/timing`, `/safety/events`, `/hpu/status`
+//! with an HPU, and the program's own ([`ProgramTopics`]). Log and publish times are ns since the Unix epoch: the run start
 //! ([`RecorderConfig::run_start_unix_ns`]) plus the sample's loop time; the sequence is the
 //! cycle number. Unknown values (`NaN`) are left out of a message (JSON has no NaN, and
 //! Foxglove takes one type per schema field). Metadata records: the caller's
 //! ([`RecorderConfig::metadata`]), `recording_start` at the start and `recording` (counts,
-//! drops) at the end. `rig/tests/read_mcap.py` reads a recording back with Python's `mcap`.
+//! drops) at the end. `runtime/tests/read_mcap.py` reads a recording back with Python's `mcap`.
 
 mod event;
 pub mod log;
