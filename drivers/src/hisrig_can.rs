@@ -88,7 +88,10 @@ impl<T: Transport> HisrigCanDevice<T> {
                     }
                     SendError::Closed => DeviceError::Closed,
                     SendError::Io(errno) => DeviceError::Io(errno),
-                    SendError::Invalid | SendError::QueueFull => DeviceError::Io(0),
+                    // A frame the bus cannot carry is the encoder's mistake.
+                    SendError::Invalid => DeviceError::OutOfRange,
+                    // Handled above.
+                    SendError::QueueFull => DeviceError::QueueFull,
                 })
             }
         }

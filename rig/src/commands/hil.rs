@@ -15,7 +15,6 @@ use hisrig_runtime::record::EventKind;
 use hisrig_runtime::session::{Session, SessionOptions};
 use hisrig_runtime::task::Shared;
 
-use super::sweep;
 use crate::exit::{self, CommandError};
 use crate::programs::hil::program::HilProgram;
 use crate::programs::hil::{kind_name, prediction, report, HilMeta, HilState, METADATA};
@@ -188,7 +187,7 @@ pub fn command(args: &Args) -> Result<(), CommandError> {
     let finished = session.run(program, total_s, &status)?;
     let q = *finished.program.quality();
     let outcome = finished.outcome;
-    sweep::print_run(rate_hz, &finished);
+    super::print_run(rate_hz, &finished);
     drop(finished);
     println!(
         "loop tracking: RMS error {:.4} of the desired RMS over {} cycles; energy added {:.3} J, absorbed {:.3} J",

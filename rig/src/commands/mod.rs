@@ -16,6 +16,7 @@ pub mod vehicle;
 use std::path::Path;
 
 use hisrig_runtime::config::RigConfig;
+use hisrig_runtime::session::Finished;
 
 use crate::exit::CommandError;
 
@@ -32,4 +33,29 @@ pub fn rig_config(config: Option<&Path>, device: Option<&str>) -> Result<RigConf
             .map_err(|e| CommandError::Usage(format!("--device = {e}")))?;
     }
     Ok(cfg)
+}
+
+/// Prints the loop's summary: outcome, scheduling, timing, overruns and what was
+/// recorded (every command that runs a session).
+pub fn print_run<P>(rate_hz: f64, f: &Finished<P>) {
+    println!(
+        "run: {:?} after {} cycles at {rate_hz} Hz",
+        f.outcome, f.report.cycles
+    );
+    println!(
+        "loop: SCHED_FIFO {}, memory locked {}, CPU {}",
+        f.setup.fifo,
+        f.setup.memory_locked,
+        f.setup.pinned_cpu.map_or("-".into(), |c| c.to_string())
+    );
+    println!("wake-up latency: {}", f.report.wake_latency);
+    println!("compute time:    {}", f.report.compute);
+    println!("overruns: {}", f.report.overruns);
+    println!(
+        "recorded {} samples and {} events to {} ({} dropped)",
+        f.record.samples_written,
+        f.record.events_written,
+        f.record.path.display(),
+        f.dropped
+    );
 }

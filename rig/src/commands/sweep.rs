@@ -9,7 +9,7 @@ use clap::Args as ClapArgs;
 use hisrig_drivers::hpu::HpuSnapshot;
 use hisrig_runtime::config::RigConfig;
 use hisrig_runtime::record::topics;
-use hisrig_runtime::session::{Finished, Session, SessionOptions};
+use hisrig_runtime::session::{Session, SessionOptions};
 use hisrig_runtime::task::Shared;
 
 use crate::exit::{self, CommandError};
@@ -54,31 +54,6 @@ pub struct Args {
     /// Run folder to create (must not exist or be empty) [default: runs/sweep-<time>].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-}
-
-/// Prints the loop's summary: outcome, scheduling, timing, overruns and what was
-/// recorded (shared with `hisrig hil`).
-pub fn print_run<P>(rate_hz: f64, f: &Finished<P>) {
-    println!(
-        "run: {:?} after {} cycles at {rate_hz} Hz",
-        f.outcome, f.report.cycles
-    );
-    println!(
-        "loop: SCHED_FIFO {}, memory locked {}, CPU {}",
-        f.setup.fifo,
-        f.setup.memory_locked,
-        f.setup.pinned_cpu.map_or("-".into(), |c| c.to_string())
-    );
-    println!("wake-up latency: {}", f.report.wake_latency);
-    println!("compute time:    {}", f.report.compute);
-    println!("overruns: {}", f.report.overruns);
-    println!(
-        "recorded {} samples and {} events to {} ({} dropped)",
-        f.record.samples_written,
-        f.record.events_written,
-        f.record.path.display(),
-        f.dropped
-    );
 }
 
 /// The effective config: the file (or defaults) with the command line on top.
@@ -165,7 +140,7 @@ pub fn command(args: &Args) -> Result<(), CommandError> {
     if let Some(h) = &finished.hpu {
         print_hpu(&cfg, h.as_ref());
     }
-    print_run(rate_hz, &finished);
+    super::print_run(rate_hz, &finished);
     match report::write(&mcap_path, &out) {
         Ok(r) => {
             report::print_characterisation(&r);
