@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use hisrig_drivers::device::ActuatorSetpoint;
+use hisrig_drivers::device::{ActuatorSetpoint, Device, DeviceError, Outputs};
 use hisrig_drivers::hisrig_can::HisrigCanDevice;
 use hisrig_drivers::protocol::ControllerState;
 use hisrig_drivers::simdev::runner::RunningDevice;
@@ -23,24 +23,27 @@ use hisrig_runtime::rt::sched;
 /// SCHED_FIFO priority of the loop thread (the same as cyclictest's -p in docs/src/dev/performance.md).
 pub const LOOP_PRIORITY: i32 = 80;
 
-/// The benchmark's tick: what the rig's tick does with the device (drain all
-/// frames, send both setpoints, heartbeat every 20 ms), with a constant program.
+/// The benchmark's tick: what the rig's tick does with the device (read every
+/// pending frame, write both setpoints and the heartbeat at its rate), with a
+/// constant program. Failed writes are counted and reported after the run.
 struct HoldZero {
     device: HisrigCanDevice<MemoryPort>,
     end_cycle: u64,
-    rate_hz: f64,
+    failed_writes: u64,
+    first_failure: Option<DeviceError>,
 }
 
 impl Task for HoldZero {
     fn tick(&mut self, t: &CycleTiming) -> Control {
-        self.device.poll(t.t_s);
-        let _ = self
-            .device
-            .send_setpoints(&[ActuatorSetpoint::default(); 2]);
-        if t.cycle
-            .is_multiple_of(((self.rate_hz * 0.02) as u64).max(1))
-        {
-            let _ = self.device.heartbeat(ControllerState::Idle);
+        self.device.read(t.t_s);
+        let outputs = Outputs {
+            command: None,
+            setpoints: Some([ActuatorSetpoint::default(); 2]),
+            state: ControllerState::Idle,
+        };
+        if let Err(e) = self.device.write(t.t_s, &outputs) {
+            self.failed_writes += 1;
+            self.first_failure.get_or_insert(e);
         }
         if t.cycle + 1 >= self.end_cycle {
             Control::Stop
@@ -92,7 +95,8 @@ pub fn loop_command(duration_s: f64, rate_hz: f64, cpu: Option<usize>) -> Result
     let mut task = HoldZero {
         device: HisrigCanDevice::new(ctrl),
         end_cycle: cycles,
-        rate_hz,
+        failed_writes: 0,
+        first_failure: None,
     };
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
@@ -105,7 +109,7 @@ pub fn loop_command(duration_s: f64, rate_hz: f64, cpu: Option<usize>) -> Result
         .spawn(move || {
             let setup = sched::setup_current_thread(LOOP_PRIORITY, cpu);
             let report = cycle::run(1.0 / rate_hz, &mut task, &flag);
-            (setup, report)
+            (setup, report, task)
         })
         .map_err(|e| CommandError::Failed(e.into()))?;
 
@@ -121,7 +125,7 @@ pub fn loop_command(duration_s: f64, rate_hz: f64, cpu: Option<usize>) -> Result
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let (setup, report) = loop_thread
+    let (setup, report, task) = loop_thread
         .join()
         .map_err(|_| CommandError::Failed(anyhow::anyhow!("the loop thread panicked")))?;
     stop.store(true, Ordering::Relaxed);
@@ -131,6 +135,13 @@ pub fn loop_command(duration_s: f64, rate_hz: f64, cpu: Option<usize>) -> Result
         eprintln!("{w}");
     }
     print_report(&report, &setup);
+    match task.first_failure {
+        None => println!("device writes failed: 0"),
+        Some(e) => println!(
+            "device writes failed: {} (the first: {e})",
+            task.failed_writes
+        ),
+    }
     Ok(())
 }
 
