@@ -60,10 +60,7 @@ impl<T: Transport> HisrigCanDevice<T> {
     /// device). A full transmit queue is counted and reported as
     /// [`DeviceError::QueueFull`]; every other failure is counted as well.
     pub fn send_message(&mut self, msg: &Message) -> Result<(), DeviceError> {
-        let index = MESSAGES
-            .iter()
-            .position(|m| m.id == msg.def().id)
-            .unwrap_or(0);
+        let index = msg.catalog_index();
         let frame = msg
             .encode(self.counters[index].advance())
             .map_err(|_| DeviceError::OutOfRange)?;

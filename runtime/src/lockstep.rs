@@ -134,10 +134,7 @@ impl<P: TestProgram> Lockstep<P> {
     /// counter and be refused as a repeat: press the device's e-stop button with
     /// [`Lockstep::press_estop`] instead of commanding EStop.
     pub fn send_to_device(&mut self, msg: &Message) {
-        let index = MESSAGES
-            .iter()
-            .position(|m| m.id == msg.def().id)
-            .unwrap_or(0);
+        let index = msg.catalog_index();
         let frame = msg
             .encode(self.counters[index].advance())
             .expect("a message the protocol defines encodes");

@@ -182,6 +182,13 @@ fn pick(
 }
 
 impl Message {
+    /// The message's place in the catalog (`catalog::MESSAGES`), e.g. to keep one
+    /// alive counter per message.
+    pub fn catalog_index(&self) -> usize {
+        let id = self.def().id;
+        MESSAGES.iter().position(|m| m.id == id).unwrap_or(0)
+    }
+
     /// The message's definition in the catalog.
     pub fn def(&self) -> &'static MessageDef {
         match self {

@@ -370,20 +370,16 @@ pub fn start<X: ProgramTopics>(
     start_meta.insert("run_start_unix_ns".into(), run_start_unix_ns.to_string());
     start_meta.insert("chunk_interval_s".into(), cfg.chunk_interval_s.to_string());
     start_meta.insert("queue_capacity".into(), cfg.queue_capacity.to_string());
-    let mut topic_list: Vec<&str> = topics::core().iter().map(|t| t.name).collect();
-    if cfg.hpu {
-        topic_list.push(topics::hpu().name);
-    }
-    let program = X::topics();
-    topic_list.extend(program.iter().map(|t| t.name));
-    start_meta.insert("topics".into(), topic_list.join(","));
+    // Each schema is generated once, here.
+    let topics = writer::Topics::of::<X>(cfg.hpu);
+    start_meta.insert("topics".into(), topics.names().join(","));
     let sink = McapSink::<X>::create(
         &cfg.path,
         run_start_unix_ns,
         cfg.chunk_interval_s,
         &cfg.metadata,
         start_meta,
-        cfg.hpu,
+        &topics,
     )?;
 
     let (mut samples_tx, mut samples_rx) = rtrb::RingBuffer::<Sample<X>>::new(cfg.queue_capacity);

@@ -24,6 +24,37 @@ const CYCLE_TOPICS: usize = 5;
 /// Where the MCAP `library` header field names us.
 const LIBRARY: &str = concat!("hisrig/", env!("CARGO_PKG_VERSION"));
 
+/// The topics of a recording, in channel order, with their schemas.
+pub(crate) struct Topics {
+    /// The rig's per-cycle topics, then the events.
+    pub(crate) core: Vec<TopicInfo>,
+    /// `/hpu/status`, when the run watches an HPU.
+    pub(crate) hpu: Option<TopicInfo>,
+    /// The program's own.
+    pub(crate) program: Vec<TopicInfo>,
+}
+
+impl Topics {
+    /// The topics of a program with topics `X`, with or without the HPU's.
+    pub(crate) fn of<X: ProgramTopics>(hpu: bool) -> Topics {
+        Topics {
+            core: topics::core(),
+            hpu: hpu.then(topics::hpu),
+            program: X::topics(),
+        }
+    }
+
+    /// Every topic's name, in channel order.
+    pub(crate) fn names(&self) -> Vec<&'static str> {
+        self.core
+            .iter()
+            .chain(&self.hpu)
+            .chain(&self.program)
+            .map(|t| t.name)
+            .collect()
+    }
+}
+
 /// An open recording of a program with topics `X`.
 pub(crate) struct McapSink<X> {
     path: PathBuf,
@@ -65,7 +96,7 @@ impl<X: ProgramTopics> McapSink<X> {
         chunk_interval_s: f64,
         metadata: &[(String, BTreeMap<String, String>)],
         start_metadata: BTreeMap<String, String>,
-        hpu: bool,
+        topics: &Topics,
     ) -> Result<Self, RecordError> {
         let file = File::create(path).map_err(|source| RecordError::Create {
             path: path.to_path_buf(),
@@ -117,20 +148,18 @@ impl<X: ProgramTopics> McapSink<X> {
                 .add_channel(schema_id, topic.name, "json", &meta)
                 .map_err(mcap_err)
         };
-        let core = topics::core();
         let mut sample_channels = [0u16; CYCLE_TOPICS];
-        for (id, topic) in sample_channels.iter_mut().zip(core.iter()) {
+        for (id, topic) in sample_channels.iter_mut().zip(topics.core.iter()) {
             *id = channel(topic)?;
         }
-        let event_channel = channel(&core[CYCLE_TOPICS])?;
-        let hpu_channel = if hpu {
-            Some(channel(&topics::hpu())?)
-        } else {
-            None
+        let event_channel = channel(&topics.core[CYCLE_TOPICS])?;
+        let hpu_channel = match &topics.hpu {
+            Some(t) => Some(channel(t)?),
+            None => None,
         };
         let mut program_channels = Vec::new();
-        for topic in X::topics() {
-            program_channels.push(channel(&topic)?);
+        for topic in &topics.program {
+            program_channels.push(channel(topic)?);
         }
         writer.flush().map_err(mcap_err)?;
         Ok(McapSink {
