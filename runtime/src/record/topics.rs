@@ -8,7 +8,7 @@
 
 use std::fmt;
 
-use hisrig_drivers::device::{BusState, ControllerState, DeviceFaults, DeviceState};
+use hisrig_drivers::device::{ControllerState, DeviceFaults, DeviceState, LinkDiagnostics};
 use schemars::{json_schema, JsonSchema, Schema, SchemaGenerator};
 use serde::de::{Deserializer, SeqAccess, Visitor};
 use serde::ser::{SerializeSeq, Serializer};
@@ -176,14 +176,6 @@ pub fn run_state_name(code: u8) -> &'static str {
 /// The name of a device state code.
 pub fn device_state_name(code: u8) -> &'static str {
     DeviceState::ALL
-        .iter()
-        .find(|s| **s as u8 == code)
-        .map_or("unknown", |s| s.name())
-}
-
-/// The name of a bus state code.
-pub fn bus_state_name(code: u8) -> &'static str {
-    BusState::ALL
         .iter()
         .find(|s| **s as u8 == code)
         .map_or("unknown", |s| s.name())
@@ -530,29 +522,6 @@ impl RigState {
     }
 }
 
-/// The link counters `/loop/timing` records (totals so far).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct LinkCounts {
-    /// Frames accepted.
-    pub rx_accepted: u64,
-    /// Frames refused (CRC, alive counter, range).
-    pub rx_refused: u64,
-    /// Frames lost (alive-counter gaps).
-    pub rx_lost: u64,
-    /// Sends refused on a full transmit queue.
-    pub tx_queue_full: u64,
-    /// Sends that failed otherwise.
-    pub tx_errors: u64,
-    /// Receives that failed.
-    pub rx_errors: u64,
-    /// Error frames.
-    pub error_frames: u64,
-    /// Frames outside the protocol.
-    pub foreign_frames: u64,
-    /// Bus state code (`BusState as u8`).
-    pub bus_state: u8,
-}
-
 /// `/loop/timing`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct LoopTiming {
@@ -624,7 +593,7 @@ impl LoopTiming {
         wake_latency_s: f64,
         compute_s: f64,
         overruns: u64,
-        link: LinkCounts,
+        link: &LinkDiagnostics,
         queue_full_drops: u64,
     ) -> Self {
         LoopTiming {
@@ -641,8 +610,8 @@ impl LoopTiming {
             rx_errors: link.rx_errors,
             error_frames: link.error_frames,
             foreign_frames: link.foreign_frames,
-            bus_state: link.bus_state,
-            bus_state_name: Label(bus_state_name(link.bus_state)),
+            bus_state: link.bus as u8,
+            bus_state_name: Label(link.bus.name()),
             queue_full_drops,
             recorder_backlog_samples: 0,
         }
@@ -711,6 +680,7 @@ pub fn hpu() -> TopicInfo {
 mod tests {
     use super::*;
     use crate::record::{Event, EventKind, FixedText};
+    use hisrig_drivers::device::BusState;
     use serde_json::{json, Value};
 
     fn keys(json: &[u8]) -> Vec<String> {
@@ -860,7 +830,6 @@ mod tests {
         assert!(v.get("segment_t_s").is_none());
         assert_eq!(run_state_name(99), "unknown");
         assert_eq!(device_state_name(9), "unknown");
-        assert_eq!(bus_state_name(4), "down");
         assert_eq!(motion_name(2), "heave");
     }
 
@@ -909,10 +878,10 @@ mod tests {
             1e-5,
             2e-5,
             1,
-            LinkCounts {
-                bus_state: BusState::Passive as u8,
+            &LinkDiagnostics {
+                bus: BusState::Passive,
                 error_frames: 3,
-                ..LinkCounts::default()
+                ..LinkDiagnostics::default()
             },
             0,
         );

@@ -24,9 +24,7 @@ use hisrig_safety::{
 pub use outcome::{Outcome, Shared};
 pub use program::{ProgramStep, TestProgram};
 
-use crate::record::topics::{
-    HisPressures, HpuStatus, LinkCounts, LoopTiming, Measured, RigState, Setpoint,
-};
+use crate::record::topics::{HisPressures, HpuStatus, LoopTiming, Measured, RigState, Setpoint};
 use crate::record::{Event, EventKind, FixedText, RecorderProducer, Sample};
 use crate::rt::cycle::{Control, CycleTiming, Task};
 
@@ -404,18 +402,6 @@ impl<P: TestProgram> Task for RigTask<P> {
             .status
             .map_or((0, 0), |st| (st.value.state as u8, st.value.faults.0));
         let running = matches!(self.phase, Phase::Running { .. });
-        let l = &m.link;
-        let link = LinkCounts {
-            rx_accepted: l.rx_accepted,
-            rx_refused: l.rx_refused,
-            rx_lost: l.rx_lost,
-            tx_queue_full: l.tx_queue_full,
-            tx_errors: l.tx_errors,
-            rx_errors: l.rx_errors,
-            error_frames: l.error_frames,
-            foreign_frames: l.foreign_frames,
-            bus_state: l.bus as u8,
-        };
         let hpu = match (&self.hpu, hpu_received_s) {
             (Some((_, Some(h))), Some(received_s)) => {
                 let st = &h.status;
@@ -453,7 +439,7 @@ impl<P: TestProgram> Task for RigTask<P> {
                 t.wake_latency_s,
                 t.last_compute_s,
                 t.overruns,
-                link,
+                &m.link,
                 self.recorder.dropped(),
             ),
             hpu,

@@ -8,9 +8,10 @@ use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
+use hisrig_drivers::device::{BusState, LinkDiagnostics};
 use hisrig_drivers::protocol::DeviceFaults;
 use hisrig_runtime::record::topics::{
-    HisPressures, LinkCounts, LoopTiming, Measured, ProgramPosition, RigState, Setpoint,
+    HisPressures, LoopTiming, Measured, ProgramPosition, RigState, Setpoint,
 };
 use hisrig_runtime::record::{Event, EventKind, Sample};
 use serde_json::Value;
@@ -93,7 +94,7 @@ impl Synth {
                 self.wake_latency_s,
                 self.compute_s,
                 self.overruns,
-                LinkCounts {
+                &LinkDiagnostics {
                     rx_accepted: self.rx_accepted,
                     rx_refused: self.rx_refused,
                     rx_lost: self.rx_lost,
@@ -102,7 +103,8 @@ impl Synth {
                     rx_errors: self.rx_errors,
                     error_frames: self.error_frames,
                     foreign_frames: self.foreign_frames,
-                    bus_state: self.bus_state,
+                    bus: BusState::ALL[usize::from(self.bus_state)],
+                    ..LinkDiagnostics::default()
                 },
                 self.queue_full_drops,
             ),
