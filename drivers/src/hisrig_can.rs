@@ -5,15 +5,15 @@
 use std::time::SystemTime;
 
 use crate::device::{
-    ActuatorFeedback, ActuatorSetpoint, BusState, ControllerState, Device, DeviceCommand,
-    DeviceError, DeviceStatus, Measurements, Outputs, Stamped,
+    ActuatorFeedback, ActuatorSetpoint, ControllerState, Device, DeviceCommand, DeviceError,
+    DeviceStatus, Measurements, Outputs, Stamped,
 };
 use crate::protocol::catalog::Node;
 use crate::protocol::e2e::CounterSender;
 use crate::protocol::{
     catalog::MESSAGES, Actuator, CommandCode, Message, Receiver, RxError, RxStats, Status,
 };
-use crate::transport::{BusError, BusEvent, RecvError, SendError, Transport};
+use crate::transport::{BusEvent, Transport};
 
 /// Controller heartbeats per second (the device's heartbeat timeout is 0.1 s).
 pub const HEARTBEAT_HZ: f64 = 50.0;
@@ -64,34 +64,8 @@ impl<T: Transport> HisrigCanDevice<T> {
         let frame = msg
             .encode(self.counters[index].advance())
             .map_err(|_| DeviceError::OutOfRange)?;
-        let link = &mut self.meas.link;
-        match self.transport.send(&frame) {
-            Ok(()) => {
-                if link.bus == BusState::Down {
-                    link.bus = BusState::Active;
-                }
-                Ok(())
-            }
-            Err(SendError::QueueFull) => {
-                link.tx_queue_full += 1;
-                Err(DeviceError::QueueFull)
-            }
-            Err(e) => {
-                link.tx_errors += 1;
-                Err(match e {
-                    SendError::Down => {
-                        link.bus = BusState::Down;
-                        DeviceError::BusDown
-                    }
-                    SendError::Closed => DeviceError::Closed,
-                    SendError::Io(errno) => DeviceError::Io(errno),
-                    // A frame the bus cannot carry is the encoder's mistake.
-                    SendError::Invalid => DeviceError::OutOfRange,
-                    // Handled above.
-                    SendError::QueueFull => DeviceError::QueueFull,
-                })
-            }
-        }
+        let sent = self.transport.send(&frame);
+        self.meas.link.on_send(sent)
     }
 
     /// Drains every pending frame (what [`Device::read`] does).
@@ -105,14 +79,11 @@ impl<T: Transport> HisrigCanDevice<T> {
                     Err(RxError::Decode(_) | RxError::Repeated(_) | RxError::WrongDirection(_)) => {
                     }
                 },
-                Ok(Some(BusEvent::Error(e))) => self.bus_error(e),
+                Ok(Some(BusEvent::Error(e))) => self.meas.link.on_bus_error(e),
                 Ok(Some(BusEvent::Foreign { .. })) => self.meas.link.foreign_frames += 1,
                 Ok(None) => break,
                 Err(e) => {
-                    self.meas.link.rx_errors += 1;
-                    if matches!(e, RecvError::Down | RecvError::Closed) {
-                        self.meas.link.bus = BusState::Down;
-                    }
+                    self.meas.link.on_recv_error(e);
                     break;
                 }
             }
@@ -156,18 +127,6 @@ impl<T: Transport> HisrigCanDevice<T> {
         self.transport
     }
 
-    fn bus_error(&mut self, e: BusError) {
-        let link = &mut self.meas.link;
-        link.error_frames += 1;
-        link.bus = match e {
-            BusError::BusOff => BusState::BusOff,
-            BusError::Passive => BusState::Passive,
-            BusError::Warning if link.bus != BusState::Passive => BusState::Warning,
-            BusError::Active | BusError::Restarted => BusState::Active,
-            BusError::Warning | BusError::Other => link.bus,
-        };
-    }
-
     fn take_rx_stats(&mut self, rx: RxStats) {
         let link = &mut self.meas.link;
         link.rx_accepted = rx.accepted;
@@ -191,6 +150,7 @@ impl<T: Transport> HisrigCanDevice<T> {
                     },
                     received_s: now_s,
                     timestamp,
+                    sampled_s: None,
                 });
             }
             Message::Status(status) => {
@@ -198,6 +158,7 @@ impl<T: Transport> HisrigCanDevice<T> {
                     value: status,
                     received_s: now_s,
                     timestamp,
+                    sampled_s: None,
                 });
                 self.meas.status = Some(Stamped {
                     value: DeviceStatus {
@@ -208,6 +169,7 @@ impl<T: Transport> HisrigCanDevice<T> {
                     },
                     received_s: now_s,
                     timestamp,
+                    sampled_s: None,
                 });
             }
             Message::PressuresA(p) => {

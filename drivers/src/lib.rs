@@ -3,6 +3,7 @@
 //! CAN protocol and its device, transports (SocketCAN, in-memory), the simulated
 //! HIS device and the serial side of the rig (the HPU over Modbus RTU).
 
+pub mod canopen;
 pub mod clock;
 pub mod device;
 pub mod hisrig_can;

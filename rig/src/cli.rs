@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use crate::commands::{
-    bench, can, comfort, hil, hpu, model_sweep, report, sim, simdev, sweep, track, vehicle,
+    bench, can, canopen, comfort, hil, hpu, model_sweep, report, sim, simdev, sweep, track, vehicle,
 };
 use crate::exit::{CommandError, ExitStatus};
 
@@ -67,6 +67,16 @@ enum Command {
     /// Facts about the rig's CAN message set.
     #[command(subcommand)]
     Can(can::CanCommand),
+    /// Commission a CANopen rig (CiA 301 / 402 / 404 nodes) on a CAN interface:
+    /// find the nodes and their identity (`scan`), read or write one object by
+    /// SDO (`sdo-read`, `sdo-write`), switch NMT states (`nmt`).
+    ///
+    /// For bring-up and diagnosis next to the `[canopen]` config; a run does its
+    /// own start-up. Commands that write take the interface's bus lock and
+    /// refuse (exit 2) while a run holds the bus; read-only ones warn. SDO
+    /// failures exit 1 naming the node, the object and the abort code.
+    #[command(subcommand)]
+    Canopen(canopen::CanopenCommand),
     /// Benchmarks of the real-time parts.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -140,6 +150,7 @@ pub fn run(cli: Cli) -> Result<(), CommandError> {
         Command::Model(cmd) => model_sweep::command(&cmd),
         Command::Vehicle(cmd) => vehicle::command(&cmd),
         Command::Can(cmd) => can::command(&cmd),
+        Command::Canopen(cmd) => canopen::command(&cmd),
         Command::Bench(cmd) => bench::command(&cmd),
         Command::Simdev(args) => simdev::command(&args),
         Command::Comfort(cmd) => comfort::command(&cmd),

@@ -2,12 +2,15 @@
 //! into a [`Device`]. Anything that may block (opening a socket, configuring a
 //! drive) happens here, before the loop starts.
 
+use hisrig_drivers::canopen::bus_lock::BusLock;
+use hisrig_drivers::canopen::master::{start_up, CanopenDevice};
 use hisrig_drivers::device::{Device, DeviceSpec};
 use hisrig_drivers::hisrig_can::HisrigCanDevice;
 use hisrig_drivers::simdev::runner::RunningDevice;
 use hisrig_drivers::simdev::SimDevice;
 use hisrig_drivers::transport::memory;
 use hisrig_drivers::transport::socketcan::SocketCanTransport;
+use hisrig_drivers::transport::Transport;
 
 use crate::config::RigConfig;
 use crate::rt::sched;
@@ -18,8 +21,9 @@ use crate::RuntimeError;
 pub struct OpenDevice {
     /// The device the loop talks to.
     pub device: Box<dyn Device>,
-    /// The simulated device's thread, for `sim`.
-    pub sim_thread: Option<RunningDevice>,
+    /// What must live as long as the run and end with it: the simulated
+    /// device's thread (stopped when dropped), the CAN interface's bus lock.
+    pub guards: Vec<Box<dyn Send>>,
 }
 
 /// Frames the in-memory bus holds in flight per direction.
@@ -37,8 +41,21 @@ pub fn open(cfg: &RigConfig) -> Result<OpenDevice, RuntimeError> {
             device: Box::new(HisrigCanDevice::new(
                 SocketCanTransport::open(iface).map_err(|e| failed(e.to_string()))?,
             )),
-            sim_thread: None,
+            guards: Vec::new(),
         },
+        DeviceSpec::Canopen { iface } => {
+            // Held for the whole run: the commissioning commands refuse to write
+            // to a bus a run is using.
+            let lock = BusLock::acquire(iface).map_err(|e| failed(e.to_string()))?;
+            let bus = SocketCanTransport::open(iface).map_err(|e| failed(e.to_string()))?;
+            OpenDevice {
+                device: canopen(cfg, bus)?,
+                guards: vec![Box::new(lock)],
+            }
+        }
+        DeviceSpec::SimCanopen => {
+            return Err(RuntimeError::Config("sim:canopen: being built".into()));
+        }
         DeviceSpec::Sim => {
             let (ctrl, dev) = memory::pair(MEMORY_BUS_FRAMES);
             let sim = SimDevice::new(cfg.simdev.clone(), cfg.his)
@@ -55,10 +72,34 @@ pub fn open(cfg: &RigConfig) -> Result<OpenDevice, RuntimeError> {
             .map_err(|e| failed(format!("cannot start the simulated device's thread: {e}")))?;
             OpenDevice {
                 device: Box::new(HisrigCanDevice::new(ctrl)),
-                sim_thread: Some(thread),
+                guards: vec![Box::new(thread)],
             }
         }
     })
+}
+
+/// Runs the CANopen start-up on `bus` (blocking, before the loop starts) and
+/// returns the real-time device. A failed start-up is a pre-run check failure.
+fn canopen<T: Transport + 'static>(
+    cfg: &RigConfig,
+    mut bus: T,
+) -> Result<Box<dyn Device>, RuntimeError> {
+    let period_s = 1.0 / cfg.rig.rate_hz;
+    let commissioned = start_up(&mut bus, &cfg.canopen, period_s, &mut |step| {
+        tracing::info!("CANopen start-up: {step}");
+    })
+    .map_err(|e| RuntimeError::StartUp(e.to_string()))?;
+    for (node, role, [vendor, product, revision, serial]) in &commissioned.identities {
+        tracing::info!(
+            "{role} ({node}): vendor 0x{vendor:08X}, product 0x{product:08X}, revision 0x{revision:08X}, serial {serial}"
+        );
+    }
+    Ok(Box::new(CanopenDevice::new(
+        bus,
+        &cfg.canopen,
+        commissioned,
+        period_s,
+    )))
 }
 
 /// The loop's CPU: the configured one, or the last.

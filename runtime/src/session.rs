@@ -151,7 +151,7 @@ impl<X: ProgramTopics> Session<X> {
             shared,
             ..
         } = self;
-        let OpenDevice { device, sim_thread } = device;
+        let OpenDevice { device, guards } = device;
         let rate_hz = cfg.rig.rate_hz;
         let mut task = RigTask::new(
             device,
@@ -204,7 +204,7 @@ impl<X: ProgramTopics> Session<X> {
             .map_err(|_| RuntimeError::Thread("the loop thread panicked".into()));
         drop(latency_hold);
         let (setup, report, task) = joined?;
-        drop(sim_thread);
+        drop(guards);
         let hpu_last = hpu.as_ref().map(|p| p.shared().read());
         drop(hpu);
         let (producer, program) = task.into_parts();

@@ -3,7 +3,7 @@
 //! paths can report it without allocating.
 
 use crate::list::FixedList;
-use crate::observation::{DeviceState, Side};
+use crate::observation::{DeviceState, NodeAlarm, Side};
 
 /// The causes found in one check, in the order found (at most 16; more are counted
 /// as dropped).
@@ -208,6 +208,10 @@ pub enum Cause {
         /// The request (m).
         requested_m: f64,
     },
+    /// A node of a multi-node device (a CANopen drive or measuring node) reports
+    /// or shows a condition: heartbeat lost, process data stale, emergency,
+    /// drive fault, following error, or it left OPERATIONAL.
+    Node(NodeAlarm),
     /// The test program stopped the run for its own reason (see [`AbortReason`]).
     ProgramAbort {
         /// Why.
@@ -260,7 +264,7 @@ impl Cause {
                 | Cause::DeviceNotEnabled { .. }
                 | Cause::DeviceNotReady { .. }
                 | Cause::DeviceEStop
-        )
+        ) || matches!(self, Cause::Node(a) if a.condition.is_device_side())
     }
 
     /// True when `other` is the same condition: the same kind about the same
@@ -298,6 +302,7 @@ impl Cause {
             | (HpuPressureLow { .. }, HpuPressureLow { .. })
             | (DeviceEStop, DeviceEStop) => true,
             (EnvelopeLeft { side: a, .. }, EnvelopeLeft { side: b, .. }) => a == b,
+            (Node(a), Node(b)) => a.node == b.node && a.condition.same_kind(&b.condition),
             (ProgramAbort { reason: a, .. }, ProgramAbort { reason: b, .. }) => a == b,
             _ => false,
         }
@@ -446,6 +451,7 @@ impl std::fmt::Display for Cause {
                 "the program left the {side} envelope ({flags}) asking for {:.2} mm",
                 requested_m * 1e3
             ),
+            Cause::Node(alarm) => write!(f, "{alarm}"),
             Cause::ProgramAbort {
                 reason: AbortReason::ModelFailed,
                 value,

@@ -375,7 +375,12 @@ pub fn check_measurements(limits: &Limits, obs: &Observation, out: &mut Causes) 
             }
         }
     }
-    for (channel, &p) in obs.pressures_pa.iter().enumerate() {
+    let pressures: &[f64] = if obs.pressures_absent {
+        &[]
+    } else {
+        &obs.pressures_pa
+    };
+    for (channel, &p) in pressures.iter().enumerate() {
         let channel = channel as u8;
         if !p.is_finite() {
             out.push(Cause::SensorInvalid {

@@ -39,8 +39,8 @@ pub use hpu::{HpuLimits, HpuObservation};
 pub use limits::{ActuatorLimits, Limits, LimitsError};
 pub use list::FixedList;
 pub use observation::{
-    ActuatorObservation, BusState, DeviceState, DeviceStatus, LinkCounters, Observation, Side,
-    PRESSURE_CHANNELS,
+    ActuatorObservation, BusState, DeviceState, DeviceStatus, LinkCounters, NodeAlarm, NodeAlarms,
+    NodeCondition, Observation, Side, MAX_NODE_ALARMS, PRESSURE_CHANNELS,
 };
 pub use preflight::{Check, CheckSet, PreflightReport, RestDetector};
 pub use safe_stop::SafeStop;

@@ -124,10 +124,135 @@ pub struct Observation {
     pub pressures_pa: [f64; PRESSURE_CHANNELS],
     /// When the oldest of the pressure groups arrived (s); `None` if any never did.
     pub pressures_received_s: Option<f64>,
+    /// The device measures no pressures (a CANopen rig without pressure
+    /// channels): their freshness and range are not checked.
+    pub pressures_absent: bool,
     /// Latest device status; `None` before the first one.
     pub device: Option<DeviceStatus>,
     /// The controller's receive-error counters.
     pub link: LinkCounters,
+    /// What the nodes of a multi-node device (CANopen drives and measuring
+    /// nodes) report or show now, at most [`MAX_NODE_ALARMS`]; empty for a
+    /// single-node device.
+    pub node_alarms: NodeAlarms,
+}
+
+/// The most node alarms one observation carries.
+pub const MAX_NODE_ALARMS: usize = 8;
+
+/// The node alarms of one observation.
+pub type NodeAlarms = crate::list::FixedList<NodeAlarm, MAX_NODE_ALARMS>;
+
+/// A condition of one node of a multi-node device, present while it lasts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NodeAlarm {
+    /// The node id (CANopen: 1..=127).
+    pub node: u8,
+    /// What the node is on the rig ("left axis", "forces"), for messages.
+    pub role: &'static str,
+    /// The condition.
+    pub condition: NodeCondition,
+}
+
+/// What is wrong with a node.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NodeCondition {
+    /// Its heartbeat is older than its consumer time (infinite: never heard).
+    HeartbeatLost {
+        /// Its age (s), on the transport's receive timestamps.
+        age_s: f64,
+        /// The limit (s).
+        limit_s: f64,
+    },
+    /// Its process data (a cyclic PDO) is older than the limit.
+    PdoStale {
+        /// Its age (s).
+        age_s: f64,
+        /// The limit (s).
+        limit_s: f64,
+    },
+    /// It sent an emergency message that no error reset has cleared.
+    Emergency {
+        /// The emergency error code.
+        code: u16,
+        /// The error register (0x1001) it sent with it.
+        register: u8,
+        /// What the code means.
+        text: &'static str,
+    },
+    /// Its drive state machine is in Fault or Fault reaction active.
+    DriveFault {
+        /// The statusword (0x6041).
+        statusword: u16,
+    },
+    /// Its drive reports a following error (statusword bit 13 in CSP).
+    FollowingError {
+        /// The statusword.
+        statusword: u16,
+    },
+    /// It left the NMT state OPERATIONAL on its own (or was told to by another
+    /// master).
+    LeftOperational {
+        /// The NMT state it reports now.
+        state: &'static str,
+    },
+}
+
+impl NodeCondition {
+    /// True for what the node latches itself and a fault reset clears (its
+    /// emergency, its drive fault); the others must be gone before a reset.
+    pub fn is_device_side(&self) -> bool {
+        matches!(
+            self,
+            NodeCondition::Emergency { .. }
+                | NodeCondition::DriveFault { .. }
+                | NodeCondition::FollowingError { .. }
+        )
+    }
+
+    /// True when `other` is the same kind of condition, whatever the values.
+    pub fn same_kind(&self, other: &NodeCondition) -> bool {
+        std::mem::discriminant(self) == std::mem::discriminant(other)
+    }
+}
+
+impl std::fmt::Display for NodeAlarm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} (node {}): ", self.role, self.node)?;
+        match self.condition {
+            NodeCondition::HeartbeatLost { age_s, limit_s } if age_s.is_finite() => write!(
+                f,
+                "heartbeat lost, last {:.1} ms ago (limit {:.1} ms)",
+                age_s * 1e3,
+                limit_s * 1e3
+            ),
+            NodeCondition::HeartbeatLost { .. } => write!(f, "no heartbeat"),
+            NodeCondition::PdoStale { age_s, limit_s } if age_s.is_finite() => write!(
+                f,
+                "process data {:.1} ms old (limit {:.1} ms)",
+                age_s * 1e3,
+                limit_s * 1e3
+            ),
+            NodeCondition::PdoStale { .. } => write!(f, "no process data"),
+            NodeCondition::Emergency {
+                code,
+                register,
+                text,
+            } => write!(
+                f,
+                "emergency 0x{code:04X} ({text}), error register 0x{register:02X}"
+            ),
+            NodeCondition::DriveFault { statusword } => {
+                write!(f, "drive fault (statusword 0x{statusword:04X})")
+            }
+            NodeCondition::FollowingError { statusword } => {
+                write!(f, "following error (statusword 0x{statusword:04X})")
+            }
+            NodeCondition::LeftOperational { state } => {
+                write!(f, "left OPERATIONAL (now {state})")
+            }
+        }
+    }
 }
 
 impl Observation {

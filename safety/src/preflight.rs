@@ -195,6 +195,9 @@ pub fn preflight(
             }
         }
     }
+    if let Some(alarm) = obs.node_alarms.first() {
+        report.fail(Check::DeviceReady, Cause::Node(alarm));
+    }
     let state = obs.device.map(|d| d.state);
     if state != Some(DeviceState::Enabled) {
         report.fail(Check::DeviceEnabled, Cause::DeviceNotEnabled { state });
@@ -338,6 +341,7 @@ mod tests {
             actuators: [a, a],
             pressures_pa: [6.5e6; 6],
             pressures_received_s: Some(t),
+            pressures_absent: false,
             device: Some(DeviceStatus {
                 state,
                 fault_bits: 0,
@@ -346,6 +350,7 @@ mod tests {
                 received_s: t,
             }),
             link: LinkCounters::default(),
+            node_alarms: Default::default(),
         }
     }
 

@@ -341,6 +341,10 @@ impl Supervisor {
         if let Some(c) = check_device(obs.device.as_ref(), self.limits.device_fault_mask) {
             causes.push(c);
         }
+        // A node's alarm stops a run in any state, like the device's own fault.
+        for alarm in obs.node_alarms.iter() {
+            causes.push(Cause::Node(alarm));
+        }
         if state.device_in_use() {
             check_freshness(&self.limits, obs, now_s, &mut causes);
             check_measurements(&self.limits, obs, &mut causes);
@@ -625,6 +629,7 @@ mod tests {
             actuators: [a(z[0]), a(z[1])],
             pressures_pa: [6.5e6; 6],
             pressures_received_s: Some(t),
+            pressures_absent: false,
             device: Some(DeviceStatus {
                 state,
                 fault_bits: 0,
@@ -633,6 +638,7 @@ mod tests {
                 received_s: t,
             }),
             link: LinkCounters::default(),
+            node_alarms: Default::default(),
         }
     }
 
@@ -762,6 +768,66 @@ mod tests {
         cycle(&mut s, &mut t, DeviceState::Enabled, [0.0; 2]);
         s.request(Request::Start).unwrap();
         (s, t)
+    }
+
+    #[test]
+    fn a_node_alarm_faults_a_run_names_the_node_and_blocks_arming() {
+        use crate::observation::{NodeAlarm, NodeCondition};
+        let lost = NodeAlarm {
+            node: 2,
+            role: "right axis",
+            condition: NodeCondition::HeartbeatLost {
+                age_s: 0.25,
+                limit_s: 0.2,
+            },
+        };
+        let (mut s, mut t) = running(Supervisor::new(Limits::default(), DT).unwrap());
+        t += DT;
+        let mut o = obs(t, DeviceState::Enabled, [0.0; 2]);
+        o.node_alarms.push(lost);
+        assert_eq!(s.observe(t, &o), RunState::Fault);
+        let raised: Vec<_> = s
+            .filter([0.0; 2])
+            .events
+            .iter()
+            .filter_map(|e| match e {
+                Event::Raised(c) => Some(c.to_string()),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(
+            raised,
+            vec!["right axis (node 2): heartbeat lost, last 250.0 ms ago (limit 200.0 ms)"]
+        );
+        // Not the device's own latch: a reset needs the heartbeat back.
+        assert!(!Cause::Node(lost).is_device_side());
+        let emcy = NodeAlarm {
+            node: 1,
+            role: "left axis",
+            condition: NodeCondition::Emergency {
+                code: 0x8611,
+                register: 0x20,
+                text: "following error",
+            },
+        };
+        assert!(Cause::Node(emcy).is_device_side());
+        assert!(Cause::Node(emcy).same_condition(&Cause::Node(NodeAlarm {
+            condition: NodeCondition::Emergency {
+                code: 0x5000,
+                register: 0,
+                text: "device hardware",
+            },
+            ..emcy
+        })));
+        assert!(!Cause::Node(emcy).same_condition(&Cause::Node(lost)));
+
+        // In Idle, an alarm fails the pre-run check that arming needs.
+        let (mut s, t) = rested();
+        let mut o = obs(t + DT, DeviceState::Disabled, [0.0; 2]);
+        o.node_alarms.push(emcy);
+        s.observe(t + DT, &o);
+        let report = s.preflight();
+        assert!(report.failed_checks().contains(Check::DeviceReady));
     }
 
     #[test]

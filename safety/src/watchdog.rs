@@ -29,7 +29,7 @@ pub fn check_freshness(limits: &Limits, obs: &Observation, now_s: f64, out: &mut
         });
     }
     let age = age_s(obs.pressures_received_s, now_s);
-    if age > limits.status_timeout_s {
+    if !obs.pressures_absent && age > limits.status_timeout_s {
         out.push(Cause::PressuresStale {
             age_s: age,
             limit_s: limits.status_timeout_s,
@@ -280,6 +280,7 @@ mod tests {
             actuators: [a, a],
             pressures_pa: [6.5e6; 6],
             pressures_received_s: Some(t),
+            pressures_absent: false,
             device: Some(DeviceStatus {
                 state: DeviceState::Disabled,
                 fault_bits: 0,
@@ -288,7 +289,23 @@ mod tests {
                 received_s: t,
             }),
             link: LinkCounters::default(),
+            node_alarms: Default::default(),
         }
+    }
+
+    #[test]
+    fn absent_pressures_are_not_supervised() {
+        let mut o = fresh_at(1.0);
+        o.pressures_received_s = None;
+        let mut out = Causes::new();
+        check_freshness(&Limits::default(), &o, 1.0, &mut out);
+        assert!(matches!(out.first(), Some(Cause::PressuresStale { .. })));
+        o.pressures_absent = true;
+        o.pressures_pa = [f64::NAN; 6];
+        let mut out = Causes::new();
+        check_freshness(&Limits::default(), &o, 1.0, &mut out);
+        crate::envelope::check_measurements(&Limits::default(), &o, &mut out);
+        assert!(out.is_empty(), "{out:?}");
     }
 
     #[test]

@@ -66,3 +66,63 @@ pub struct LinkDiagnostics {
     /// The bus state now.
     pub bus: BusState,
 }
+
+impl LinkDiagnostics {
+    /// Counts an error frame and moves the bus state as it says.
+    pub fn on_bus_error(&mut self, e: crate::transport::BusError) {
+        use crate::transport::BusError;
+        self.error_frames += 1;
+        self.bus = match e {
+            BusError::BusOff => BusState::BusOff,
+            BusError::Passive => BusState::Passive,
+            BusError::Warning if self.bus != BusState::Passive => BusState::Warning,
+            BusError::Active | BusError::Restarted => BusState::Active,
+            BusError::Warning | BusError::Other => self.bus,
+        };
+    }
+
+    /// Counts the outcome of one send and turns a failure into the device's
+    /// error.
+    pub fn on_send(
+        &mut self,
+        result: Result<(), crate::transport::SendError>,
+    ) -> Result<(), super::DeviceError> {
+        use super::DeviceError;
+        use crate::transport::SendError;
+        match result {
+            Ok(()) => {
+                if self.bus == BusState::Down {
+                    self.bus = BusState::Active;
+                }
+                Ok(())
+            }
+            Err(SendError::QueueFull) => {
+                self.tx_queue_full += 1;
+                Err(DeviceError::QueueFull)
+            }
+            Err(e) => {
+                self.tx_errors += 1;
+                Err(match e {
+                    SendError::Down => {
+                        self.bus = BusState::Down;
+                        DeviceError::BusDown
+                    }
+                    SendError::Closed => DeviceError::Closed,
+                    SendError::Io(errno) => DeviceError::Io(errno),
+                    // A frame the bus cannot carry is the encoder's mistake.
+                    SendError::Invalid => DeviceError::OutOfRange,
+                    SendError::QueueFull => DeviceError::QueueFull,
+                })
+            }
+        }
+    }
+
+    /// Counts a failed receive.
+    pub fn on_recv_error(&mut self, e: crate::transport::RecvError) {
+        use crate::transport::RecvError;
+        self.rx_errors += 1;
+        if matches!(e, RecvError::Down | RecvError::Closed) {
+            self.bus = BusState::Down;
+        }
+    }
+}

@@ -9,12 +9,14 @@
 //! every failure is returned or counted in its [`LinkDiagnostics`], never
 //! dropped: the runtime hands both to the supervisor and the recording.
 
+mod alarm;
 mod link;
 mod spec;
 mod state;
 
 use std::time::SystemTime;
 
+pub use alarm::{NodeAlarm, NodeAlarms, NodeCondition, MAX_NODE_ALARMS};
 pub use link::{BusState, LinkDiagnostics};
 pub use spec::{DeviceSpec, SpecError, FORMS as SPEC_FORMS};
 pub use state::{ControllerState, DeviceCommand, DeviceFaults, DeviceState};
@@ -37,6 +39,9 @@ pub struct Stamped<T> {
     pub received_s: f64,
     /// The transport's receive timestamp (kernel timestamp on SocketCAN).
     pub timestamp: SystemTime,
+    /// When the device sampled it, on the caller's clock, where the protocol
+    /// says (CANopen: the SYNC the drive sampled at); `None` otherwise.
+    pub sampled_s: Option<f64>,
 }
 
 /// One actuator's feedback.
@@ -73,10 +78,16 @@ pub struct Measurements {
     /// When the oldest of the pressures arrived (caller's time, s); `None` until
     /// every one has.
     pub pressures_received_s: Option<f64>,
+    /// The device measures no pressures (`pressures_pa` is NaN): the safety
+    /// layer does not supervise them.
+    pub pressures_absent: bool,
     /// Latest device status.
     pub status: Option<Stamped<DeviceStatus>>,
     /// The link's counters and bus state.
     pub link: LinkDiagnostics,
+    /// What the nodes of a multi-node device report or show now (empty for a
+    /// single-node device).
+    pub node_alarms: NodeAlarms,
 }
 
 /// What the controller sends the device in one cycle.

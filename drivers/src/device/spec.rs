@@ -18,6 +18,16 @@ pub enum DeviceSpec {
         /// The interface, e.g. `can0`, `vcan0`.
         iface: String,
     },
+    /// CANopen drives (CiA 301 / 402) and an optional CiA 404 force node on a
+    /// SocketCAN interface (`canopen:IFACE`), as the rig config's `[canopen]`
+    /// table describes them.
+    Canopen {
+        /// The interface.
+        iface: String,
+    },
+    /// The simulated CANopen rig (two CiA 402 axes and a CiA 404 force node) in
+    /// the same process, on the in-memory bus (`sim:canopen`).
+    SimCanopen,
 }
 
 /// A device name that is not one of the forms [`DeviceSpec`] knows.
@@ -32,7 +42,8 @@ pub struct SpecError {
 
 /// What every refusal says the allowed forms are.
 pub const FORMS: &str =
-    "must be \"sim\" or \"hisrig-can:IFACE\" (e.g. hisrig-can:vcan0; can:IFACE is the same)";
+    "must be \"sim\", \"sim:canopen\", \"hisrig-can:IFACE\" or \"canopen:IFACE\" \
+     (e.g. hisrig-can:vcan0; can:IFACE is the same as hisrig-can:IFACE)";
 
 impl FromStr for DeviceSpec {
     type Err = SpecError;
@@ -42,8 +53,10 @@ impl FromStr for DeviceSpec {
             text: text.to_string(),
             why,
         };
-        if text == "sim" {
-            return Ok(DeviceSpec::Sim);
+        match text {
+            "sim" | "sim:hisrig-can" => return Ok(DeviceSpec::Sim),
+            "sim:canopen" => return Ok(DeviceSpec::SimCanopen),
+            _ => {}
         }
         let (kind, iface) = text.split_once(':').ok_or_else(|| err(FORMS))?;
         let valid_iface = !iface.is_empty()
@@ -55,10 +68,12 @@ impl FromStr for DeviceSpec {
             "hisrig-can" | "can" if valid_iface => Ok(DeviceSpec::HisrigCan {
                 iface: iface.to_string(),
             }),
-            "hisrig-can" | "can" => Err(err(
+            "canopen" if valid_iface => Ok(DeviceSpec::Canopen {
+                iface: iface.to_string(),
+            }),
+            "hisrig-can" | "can" | "canopen" => Err(err(
                 "the interface name must be 1 to 15 letters, digits, '-', '_' or '.'",
             )),
-            "canopen" => Err(err("CANopen drives are not supported yet")),
             _ => Err(err(FORMS)),
         }
     }
@@ -69,6 +84,8 @@ impl fmt::Display for DeviceSpec {
         match self {
             DeviceSpec::Sim => f.write_str("sim"),
             DeviceSpec::HisrigCan { iface } => write!(f, "hisrig-can:{iface}"),
+            DeviceSpec::Canopen { iface } => write!(f, "canopen:{iface}"),
+            DeviceSpec::SimCanopen => f.write_str("sim:canopen"),
         }
     }
 }
@@ -87,9 +104,15 @@ impl<'de> Deserialize<'de> for DeviceSpec {
 }
 
 impl DeviceSpec {
-    /// True for the in-process simulated device.
+    /// True for an in-process simulated device.
     pub fn is_sim(&self) -> bool {
-        matches!(self, DeviceSpec::Sim)
+        matches!(self, DeviceSpec::Sim | DeviceSpec::SimCanopen)
+    }
+
+    /// True for a CANopen device (real or simulated): it needs the rig config's
+    /// `[canopen]` table.
+    pub fn is_canopen(&self) -> bool {
+        matches!(self, DeviceSpec::Canopen { .. } | DeviceSpec::SimCanopen)
     }
 }
 
@@ -108,21 +131,31 @@ mod tests {
         assert_eq!(can.to_string(), "hisrig-can:vcan0");
         assert_eq!(can.to_string().parse::<DeviceSpec>(), Ok(can));
         assert_eq!(DeviceSpec::Sim.to_string(), "sim");
+        let co = DeviceSpec::Canopen {
+            iface: "can1".into(),
+        };
+        assert_eq!("canopen:can1".parse::<DeviceSpec>(), Ok(co.clone()));
+        assert_eq!(co.to_string(), "canopen:can1");
+        assert_eq!(
+            "sim:canopen".parse::<DeviceSpec>(),
+            Ok(DeviceSpec::SimCanopen)
+        );
+        assert_eq!(DeviceSpec::SimCanopen.to_string(), "sim:canopen");
+        assert!(DeviceSpec::SimCanopen.is_sim() && DeviceSpec::SimCanopen.is_canopen());
+        assert!(co.is_canopen() && !co.is_sim() && !DeviceSpec::Sim.is_canopen());
     }
 
     #[test]
     fn bad_names_say_what_is_allowed() {
         for (text, want) in [
-            ("usb", "usb: must be \"sim\" or \"hisrig-can:IFACE\""),
+            ("usb", "usb: must be \"sim\", \"sim:canopen\""),
             ("can:", "can:: the interface name must be"),
             (
                 "hisrig-can:a b",
                 "hisrig-can:a b: the interface name must be",
             ),
-            (
-                "canopen:can0",
-                "canopen:can0: CANopen drives are not supported yet",
-            ),
+            ("canopen:", "canopen:: the interface name must be"),
+            ("sim:x", "sim:x: must be"),
             ("", ": must be"),
         ] {
             let e = text.parse::<DeviceSpec>().unwrap_err().to_string();

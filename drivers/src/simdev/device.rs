@@ -1,16 +1,14 @@
-//! The simulated HIS device itself: state machine, supervision, actuators, HIS
-//! model, sensors and the frames it sends, driven by the caller's clock.
+//! The simulated HIS device itself: state machine, supervision, fault injection
+//! and the hisrig CAN frames it sends, over a `Plant` (the physics), driven by the
+//! caller's clock.
 
-use hisrig_model::his::{HisModel, HisOutput, HisParams};
-use hisrig_model::Strokes;
+use hisrig_model::his::{HisOutput, HisParams};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
-use rand_distr::StandardNormal;
 
 use super::config::{ConfigError, SimDeviceConfig};
 use super::injection::{Injection, MAX_ADDED_LATENCY_S};
-use super::load_cell::LoadCell;
-use super::servo::{DelayLine, Servo};
+use super::plant::{Motion, Plant};
 use super::tx_queue::TxQueue;
 use crate::protocol::catalog::{
     Node, FEEDBACK_FORCE, FEEDBACK_POSITION, PRESSURES_A_SIGNALS, SIM_FAULT,
@@ -25,8 +23,8 @@ use crate::protocol::{
 const SLOW_PERIOD_S: f64 = 0.020;
 
 /// Independent random streams, so that switching one injection on does not change
-/// the numbers another one draws (e.g. the load-cell noise with and without drops).
-const STREAM_NOISE: u64 = 0x6E6F_6973_6500_0001;
+/// the numbers another one draws (e.g. the load-cell noise, drawn by the plant
+/// from a stream of its own, with and without drops).
 const STREAM_DROP: u64 = 0x6472_6F70_0000_0002;
 const STREAM_CORRUPT: u64 = 0x6372_6300_0000_0003;
 
@@ -34,40 +32,13 @@ const STREAM_CORRUPT: u64 = 0x6372_6300_0000_0003;
 /// belongs to the specimen, not to the rig.
 const LATCHING: u16 = !DeviceFaults::HYDRAULIC_LIMIT;
 
-/// How the position reference of both actuators moves in this state.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Motion {
-    /// Follows the last valid setpoints (Enabled).
-    Follow,
-    /// Stays where it is.
-    Hold,
-    /// Stays where it is until the time given, then ramps to zero.
-    HoldUntil(f64),
-    /// Moves to zero at the ramp velocity, then holds.
-    Ramp,
-    /// E-stop: actuators hydraulically locked where they are.
-    Locked,
-}
-
-/// One actuator's simulation: reference, delay, servo and last valid setpoint.
-#[derive(Debug, Clone)]
-struct Axis {
-    reference_m: f64,
-    target_m: f64,
-    delay: DelayLine,
-    servo: Servo,
-    last_setpoint_m: Option<f64>,
-    last_setpoint_s: Option<f64>,
-    sensed_position_m: f64,
-    sensed_force_n: f64,
-    cell: LoadCell,
-}
-
 /// A transport-agnostic simulated HIS device: two servo-hydraulic actuators
 /// driving the nonlinear HIS model, with load cells, the CAN message set of
 /// `protocol`, and fault injection. No I/O, no threads, no sleeping: the caller
 /// feeds received frames with `receive` and moves the device's monotonic clock
-/// with `advance`, which returns the frames to send.
+/// with `advance`, which returns the frames to send. The physics (actuators,
+/// HIS model, load cells, the sensor freeze and force bias) is a [`Plant`],
+/// which this type drives as the protocol and behaviour front end.
 ///
 /// # Contract
 ///
@@ -159,26 +130,24 @@ struct Axis {
 #[derive(Debug, Clone)]
 pub struct SimDevice {
     cfg: SimDeviceConfig,
-    dt_s: f64,
-    steps: u64,
+    plant: Plant,
     next_feedback: u64,
     next_slow: u64,
-    his: HisModel,
-    his_out: HisOutput,
-    axes: [Axis; 2],
     state: DeviceState,
-    motion: Motion,
     /// Enabled but ramping to zero after a Disable command.
     disabling: bool,
     latched: u16,
     hydraulic_seen: bool,
     enabled_at_s: f64,
     last_heartbeat_s: Option<f64>,
+    /// Last valid setpoint position per actuator (m), as received (not clamped).
+    last_setpoint_m: [Option<f64>; 2],
+    /// When it was received (s, device clock).
+    last_setpoint_s: [Option<f64>; 2],
     rx: Receiver,
     rx_after_gap: u64,
     refused_commands: u64,
     injection: Injection,
-    rng_noise: Xoshiro256PlusPlus,
     rng_drop: Xoshiro256PlusPlus,
     rng_corrupt: Xoshiro256PlusPlus,
     tx_counters: [CounterSender; 5],
@@ -221,52 +190,28 @@ impl SimDevice {
     /// A device at rest: Disabled, actuators centred, the HIS at equilibrium, the
     /// start-up fault injections of `cfg` active. Both configurations are validated.
     pub fn new(cfg: SimDeviceConfig, his: HisParams) -> Result<SimDevice, ConfigError> {
-        cfg.validate()?;
-        let model = HisModel::new(&his)?;
-        let his_out = *model.last_output();
-        let dt_s = 1.0 / cfg.internal_rate_hz;
-        let forces = [his_out.f_l_n, his_out.f_r_n];
-        let axis = |i: usize| Axis {
-            reference_m: 0.0,
-            target_m: 0.0,
-            delay: DelayLine::new(cfg.delay_s, dt_s, 0.0),
-            servo: Servo::new(cfg.natural_freq_hz, cfg.damping_ratio, dt_s),
-            last_setpoint_m: None,
-            last_setpoint_s: None,
-            sensed_position_m: 0.0,
-            sensed_force_n: forces[i] + cfg.force_bias_n,
-            cell: LoadCell::new(
-                cfg.load_cell_bandwidth_hz,
-                dt_s,
-                cfg.load_cell_range_n,
-                forces[i],
-            ),
-        };
+        let plant = Plant::new(&cfg, his)?;
         // Every frame the device can produce within the longest latency, plus one
         // step's worth: the queue never has to grow.
         let frames_per_s = 2.0 * cfg.feedback_rate_hz + 3.0 / SLOW_PERIOD_S;
         let capacity = (MAX_ADDED_LATENCY_S * frames_per_s).ceil() as usize + 16;
         let seed = cfg.seed;
         Ok(SimDevice {
-            dt_s,
-            steps: 0,
+            plant,
             next_feedback: 1,
             next_slow: 1,
-            his: model,
-            his_out,
-            axes: [axis(0), axis(1)],
             state: DeviceState::Disabled,
-            motion: Motion::Hold,
             disabling: false,
             latched: 0,
             hydraulic_seen: false,
             enabled_at_s: 0.0,
             last_heartbeat_s: None,
+            last_setpoint_m: [None; 2],
+            last_setpoint_s: [None; 2],
             rx: Receiver::new(Node::Device),
             rx_after_gap: 0,
             refused_commands: 0,
             injection: Injection::from_config(&cfg),
-            rng_noise: Xoshiro256PlusPlus::seed_from_u64(seed ^ STREAM_NOISE),
             rng_drop: Xoshiro256PlusPlus::seed_from_u64(seed ^ STREAM_DROP),
             rng_corrupt: Xoshiro256PlusPlus::seed_from_u64(seed ^ STREAM_CORRUPT),
             tx_counters: [CounterSender::default(); 5],
@@ -280,9 +225,14 @@ impl SimDevice {
         &self.cfg
     }
 
+    /// The physics the device drives (read only: the device owns its motion).
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
     /// The device's physics time (s): the end of the last internal step.
     pub fn time_s(&self) -> f64 {
-        self.steps as f64 * self.dt_s
+        self.plant.time_s()
     }
 
     /// The device state.
@@ -313,29 +263,23 @@ impl SimDevice {
 
     /// The true actuator positions (m), left then right (not the sensors').
     pub fn actuator_positions_m(&self) -> [f64; 2] {
-        [
-            self.axes[0].servo.position_m(),
-            self.axes[1].servo.position_m(),
-        ]
+        self.plant.positions_m()
     }
 
     /// The true actuator velocities (m/s), left then right.
     pub fn actuator_velocities_m_s(&self) -> [f64; 2] {
-        [
-            self.axes[0].servo.velocity_m_s(),
-            self.axes[1].servo.velocity_m_s(),
-        ]
+        self.plant.velocities_m_s()
     }
 
     /// The forces the load cells report (N), left then right: filtered, noisy,
     /// biased, zeroed, possibly frozen, as FEEDBACK carries them.
     pub fn measured_forces_n(&self) -> [f64; 2] {
-        [self.axes[0].sensed_force_n, self.axes[1].sensed_force_n]
+        self.plant.measured_forces_n()
     }
 
     /// The HIS model's output at the last internal step.
     pub fn his_output(&self) -> &HisOutput {
-        &self.his_out
+        self.plant.his_output()
     }
 
     /// The device's own e-stop button (the hardware input of a real rig's e-stop
@@ -344,12 +288,17 @@ impl SimDevice {
         self.state = DeviceState::EStop;
         self.latched |= DeviceFaults::ESTOP;
         self.disabling = false;
-        self.lock();
+        self.set_motion(Motion::Locked);
     }
 
     /// Switches a fault injection on or off; the same effect as a SIM_FAULT frame.
     pub fn set_fault(&mut self, kind: SimFaultKind, active: bool, value: i32) {
         self.injection.apply(kind, active, value);
+        // The physical injections act in the plant.
+        for (i, a) in Actuator::BOTH.into_iter().enumerate() {
+            self.plant.set_sensor_frozen(a, self.injection.frozen[i]);
+            self.plant.set_force_bias_n(a, self.injection.force_bias_n);
+        }
     }
 
     /// A frame received from the bus at `now_s` (seconds on the device's
@@ -401,9 +350,10 @@ impl SimDevice {
         if !now_s.is_finite() {
             return;
         }
+        let dt_s = self.plant.step_s();
         // Tolerance for a caller's clock computed as n * period in floating point.
-        let tol = 1e-6 * self.dt_s;
-        while (self.steps + 1) as f64 * self.dt_s <= now_s + tol {
+        let tol = 1e-6 * dt_s;
+        while (self.plant.steps() + 1) as f64 * dt_s <= now_s + tol {
             self.step();
             self.emit_due();
             self.release(now_s, out);
@@ -411,19 +361,33 @@ impl SimDevice {
         self.release(now_s, out);
     }
 
+    /// Both actuators' motion is `m`.
+    fn motion_is(&self, m: Motion) -> bool {
+        Actuator::BOTH
+            .into_iter()
+            .all(|a| self.plant.motion(a) == m)
+    }
+
+    /// Sets both actuators' motion (the device moves them together).
+    fn set_motion(&mut self, m: Motion) {
+        for a in Actuator::BOTH {
+            self.plant.set_motion(a, m);
+        }
+    }
+
     fn on_setpoint(&mut self, now_s: f64, actuator: Actuator, position_m: f64) {
         let i = actuator.index();
-        let axis = &mut self.axes[i];
-        axis.last_setpoint_m = Some(position_m);
-        axis.last_setpoint_s = Some(now_s);
-        if self.state != DeviceState::Enabled || self.motion != Motion::Follow {
+        self.last_setpoint_m[i] = Some(position_m);
+        self.last_setpoint_s[i] = Some(now_s);
+        if self.state != DeviceState::Enabled || !self.motion_is(Motion::Follow) {
             return;
         }
         let limit = self.cfg.travel_limit_m;
-        axis.target_m = position_m.clamp(-limit, limit);
+        let target_m = position_m.clamp(-limit, limit);
+        self.plant.set_target_m(actuator, target_m);
         if position_m.abs() > limit {
             // The clamped value is the reference the fault ramp starts from.
-            axis.reference_m = axis.target_m;
+            self.plant.set_reference_m(actuator, target_m);
             self.trip(travel_bit(i), Motion::Ramp);
         }
     }
@@ -433,11 +397,9 @@ impl SimDevice {
             CommandCode::Enable => match self.state {
                 DeviceState::Disabled => {
                     self.state = DeviceState::Enabled;
-                    self.motion = Motion::Follow;
+                    // Follow starts from where the references are.
+                    self.set_motion(Motion::Follow);
                     self.enabled_at_s = now_s;
-                    for a in &mut self.axes {
-                        a.target_m = a.reference_m;
-                    }
                 }
                 DeviceState::Enabled if !self.disabling => {}
                 _ => self.refused_commands += 1,
@@ -445,28 +407,19 @@ impl SimDevice {
             CommandCode::Disable => {
                 if self.state == DeviceState::Enabled {
                     self.disabling = true;
-                    self.motion = Motion::Ramp;
+                    self.set_motion(Motion::Ramp);
                 }
             }
-            CommandCode::EStop => {
-                self.state = DeviceState::EStop;
-                self.latched |= DeviceFaults::ESTOP;
-                self.disabling = false;
-                self.lock();
-            }
+            CommandCode::EStop => self.press_estop(),
             CommandCode::ClearFault => match self.state {
                 DeviceState::Fault | DeviceState::EStop => {
                     if self.remaining_causes(now_s) == 0 {
                         self.latched = 0;
                         self.state = DeviceState::Disabled;
-                        self.motion = Motion::Hold;
                         // Hold where the actuators are, not where the ramp had got
                         // to: no motion starts on a state change.
-                        for a in &mut self.axes {
-                            let x = a.servo.position_m();
-                            a.reference_m = x;
-                            a.target_m = x;
-                            a.delay.fill(x);
+                        for a in Actuator::BOTH {
+                            self.plant.hold_at_position(a);
                         }
                     } else {
                         self.refused_commands += 1;
@@ -475,10 +428,8 @@ impl SimDevice {
                 DeviceState::Disabled | DeviceState::Enabled => {}
             },
             CommandCode::ZeroLoadCells => {
-                if self.state == DeviceState::Disabled && self.motion == Motion::Hold {
-                    for a in &mut self.axes {
-                        a.cell.zero();
-                    }
+                if self.state == DeviceState::Disabled && self.motion_is(Motion::Hold) {
+                    self.plant.zero_load_cells();
                 } else {
                     self.refused_commands += 1;
                 }
@@ -492,18 +443,19 @@ impl SimDevice {
         // Times are finite (receive replaces a non-finite one), so ages are never NaN.
         let age = |t: Option<f64>| t.map_or(f64::INFINITY, |t| now_s - t);
         let limit = self.cfg.travel_limit_m;
-        for (i, a) in self.axes.iter().enumerate() {
+        let positions_m = self.plant.positions_m();
+        let over_range = self.plant.force_over_range();
+        for i in 0..2 {
             if self.latched & DeviceFaults::WATCHDOG != 0
-                && age(a.last_setpoint_s) > self.cfg.watchdog_s
+                && age(self.last_setpoint_s[i]) > self.cfg.watchdog_s
             {
                 remaining |= DeviceFaults::WATCHDOG;
             }
-            let sp_ok = a.last_setpoint_m.is_none_or(|p| p.abs() <= limit);
-            if self.latched & travel_bit(i) != 0 && !(sp_ok && a.servo.position_m().abs() <= limit)
-            {
+            let sp_ok = self.last_setpoint_m[i].is_none_or(|p| p.abs() <= limit);
+            if self.latched & travel_bit(i) != 0 && !(sp_ok && positions_m[i].abs() <= limit) {
                 remaining |= travel_bit(i);
             }
-            if self.latched & overload_bit(i) != 0 && a.cell.overloaded() {
+            if self.latched & overload_bit(i) != 0 && over_range[i] {
                 remaining |= overload_bit(i);
             }
         }
@@ -524,79 +476,47 @@ impl SimDevice {
             DeviceState::Disabled | DeviceState::Enabled => {
                 self.state = DeviceState::Fault;
                 self.disabling = false;
-                self.motion = motion;
+                self.set_motion(motion);
             }
         }
     }
 
-    /// E-stop: both actuators stop dead where they are.
-    fn lock(&mut self) {
-        self.motion = Motion::Locked;
-        for a in &mut self.axes {
-            a.servo.lock();
-            let x = a.servo.position_m();
-            a.reference_m = x;
-            a.target_m = x;
-            a.delay.fill(x);
-        }
-    }
-
-    /// One internal step: supervision, references, actuators, HIS, sensors.
+    /// One internal step: supervision, then the plant (references, actuators,
+    /// HIS, sensors), then what the step's outcome means for the state.
     fn step(&mut self) {
-        let t_s = self.time_s();
-        self.supervise(t_s);
-        self.move_references();
-        let locked = self.motion == Motion::Locked;
-        for a in &mut self.axes {
-            if !locked {
-                let u = a.delay.push(a.reference_m);
-                a.servo.step(u);
-            }
+        self.supervise(self.plant.time_s());
+        self.plant.step();
+        // A Disable completes once the ramp has brought both references to zero
+        // (before any fault of this step, which then wins).
+        if self.disabling && self.motion_is(Motion::Hold) {
+            self.disabling = false;
+            self.state = DeviceState::Disabled;
         }
-        let strokes = Strokes {
-            z_l_m: self.axes[0].servo.position_m(),
-            z_r_m: self.axes[1].servo.position_m(),
-            v_l_m_s: self.axes[0].servo.velocity_m_s(),
-            v_r_m_s: self.axes[1].servo.velocity_m_s(),
-        };
-        self.his_out = self.his.step(strokes, self.dt_s);
-        if !self.his_out.limits.is_empty() {
+        if !self.plant.his_output().limits.is_empty() {
             self.hydraulic_seen = true;
         }
-        let forces = [self.his_out.f_l_n, self.his_out.f_r_n];
-        let sigma = self.cfg.load_cell_noise_n;
-        let bias = self.injection.force_bias_n;
         let mut overloads = 0;
-        for (i, a) in self.axes.iter_mut().enumerate() {
-            // Drawn whether or not the sensor is frozen, so the noise stream does
-            // not depend on the injections.
-            let z: f64 = self.rng_noise.sample(StandardNormal);
-            a.cell.step(forces[i], sigma * z, bias);
-            if !self.injection.frozen[i] {
-                a.sensed_position_m = a.servo.position_m();
-                a.sensed_force_n = a.cell.reading_n();
-            }
-            if a.cell.overloaded() {
+        for (i, over) in self.plant.force_over_range().into_iter().enumerate() {
+            if over {
                 overloads |= overload_bit(i);
             }
         }
         if overloads != 0 {
             self.trip(overloads, Motion::Ramp);
         }
-        self.steps += 1;
     }
 
     /// Watchdog and heartbeat, at the start of a step at `t_s`.
     fn supervise(&mut self, t_s: f64) {
-        if self.state != DeviceState::Enabled || self.motion != Motion::Follow {
+        if self.state != DeviceState::Enabled || !self.motion_is(Motion::Follow) {
             return;
         }
         let since = |t: Option<f64>, start: f64| t_s - t.map_or(start, |t| t.max(start));
         let start = self.enabled_at_s;
         let starved = self
-            .axes
+            .last_setpoint_s
             .iter()
-            .any(|a| since(a.last_setpoint_s, start) > self.cfg.watchdog_s);
+            .any(|&t| since(t, start) > self.cfg.watchdog_s);
         let hold_until = Motion::HoldUntil(t_s + self.cfg.watchdog_hold_s);
         if starved {
             self.trip(DeviceFaults::WATCHDOG, hold_until);
@@ -606,61 +526,23 @@ impl SimDevice {
         }
     }
 
-    fn move_references(&mut self) {
-        let t_s = self.time_s();
-        match self.motion {
-            Motion::Follow => {
-                for a in &mut self.axes {
-                    a.reference_m = a.target_m;
-                }
-            }
-            Motion::Hold | Motion::Locked => {}
-            Motion::HoldUntil(until_s) => {
-                if t_s >= until_s {
-                    self.motion = Motion::Ramp;
-                    self.ramp();
-                }
-            }
-            Motion::Ramp => self.ramp(),
-        }
-    }
-
-    /// One step of the ramp to zero; holds (and completes a Disable) at zero.
-    fn ramp(&mut self) {
-        let dx = self.cfg.ramp_velocity_m_s * self.dt_s;
-        for a in &mut self.axes {
-            let r = a.reference_m;
-            a.reference_m = if r.abs() <= dx {
-                0.0
-            } else {
-                r - dx * r.signum()
-            };
-        }
-        if self.axes.iter().all(|a| a.reference_m == 0.0) {
-            self.motion = Motion::Hold;
-            if self.disabling {
-                self.disabling = false;
-                self.state = DeviceState::Disabled;
-            }
-        }
-    }
-
     /// Produces the periodic frames due at the end of the step just made.
     fn emit_due(&mut self) {
         let t_s = self.time_s();
-        let tol = 1e-6 * self.dt_s;
+        let tol = 1e-6 * self.plant.step_s();
         if self.next_feedback as f64 / self.cfg.feedback_rate_hz <= t_s + tol {
             self.next_feedback += 1;
+            let positions_m = self.plant.sensed_positions_m();
+            let forces_n = self.plant.measured_forces_n();
             for (i, actuator) in Actuator::BOTH.into_iter().enumerate() {
-                let a = &self.axes[i];
                 let msg = Message::Feedback {
                     actuator,
                     position_m: clamp_finite(
-                        a.sensed_position_m,
+                        positions_m[i],
                         FEEDBACK_POSITION.min,
                         FEEDBACK_POSITION.max,
                     ),
-                    force_n: clamp_finite(a.sensed_force_n, FEEDBACK_FORCE.min, FEEDBACK_FORCE.max),
+                    force_n: clamp_finite(forces_n[i], FEEDBACK_FORCE.min, FEEDBACK_FORCE.max),
                 };
                 self.send(t_s, [TX_FEEDBACK_L, TX_FEEDBACK_R][i], msg);
             }
@@ -669,9 +551,10 @@ impl SimDevice {
             self.next_slow += 1;
             let status = Message::Status(self.status(t_s));
             self.send(t_s, TX_STATUS, status);
+            let his_out = self.plant.his_output();
             // Reported once: from here on the bit shows only limits reached after.
-            self.hydraulic_seen = !self.his_out.limits.is_empty();
-            let p = self.his_out.pressures;
+            self.hydraulic_seen = !his_out.limits.is_empty();
+            let p = his_out.pressures;
             let (lo, hi) = (PRESSURES_A_SIGNALS[2].min, PRESSURES_A_SIGNALS[2].max);
             let c = |v: f64| clamp_finite(v, lo, hi).unwrap_or(0.0);
             let a = Message::PressuresA([c(p.ul_pa), c(p.ll_pa), c(p.ur_pa)]);
@@ -684,9 +567,9 @@ impl SimDevice {
     fn status(&self, t_s: f64) -> Status {
         let stats = self.rx.stats();
         let age_s = self
-            .axes
+            .last_setpoint_s
             .iter()
-            .map(|a| a.last_setpoint_s.map_or(f64::INFINITY, |t| t_s - t))
+            .map(|t| t.map_or(f64::INFINITY, |t| t_s - t))
             .fold(0.0, f64::max);
         Status {
             state: self.state,
@@ -726,7 +609,7 @@ impl SimDevice {
     fn release(&mut self, now_s: f64, out: &mut Vec<Frame>) {
         // The same tolerance as for steps: a frame released at t + latency comes
         // out at a caller's tick computed as n * period, not one tick later.
-        let tol = 1e-6 * self.dt_s;
+        let tol = 1e-6 * self.plant.step_s();
         while let Some(frame) = self.tx.pop_due(now_s + tol) {
             if !self.injection.silence {
                 out.push(frame);

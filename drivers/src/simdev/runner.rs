@@ -1,5 +1,6 @@
 //! Running a simulated device on real time: its own thread (in-process, on the
-//! memory bus) or a process's main loop (`hisrig simdev`, on SocketCAN).
+//! memory bus) or a process's main loop (`hisrig simdev`, on SocketCAN). Any
+//! `SimBusDevice` runs here, the hisrig CAN `SimDevice` among them.
 //!
 //! The loop wakes at the device's internal rate on absolute deadlines, hands every
 //! received frame to the device, advances it to the present and sends what is due.
@@ -12,6 +13,54 @@ use super::SimDevice;
 use crate::clock;
 use crate::protocol::Frame;
 use crate::transport::{BusEvent, SendError, Transport};
+
+/// A clock-driven simulated device the runner can put on a bus: frames in with
+/// `receive`, time moved on (and frames out) with `advance`, both on the device's
+/// monotonic clock in seconds from the start of the run. Neither may block; the
+/// runner calls them from a real-time loop, so after construction they should
+/// not allocate either (beyond growing `out`).
+pub trait SimBusDevice {
+    /// The rate at which the device wants to be advanced (Hz): the runner wakes
+    /// once per `1 / internal_rate_hz`.
+    fn internal_rate_hz(&self) -> f64;
+
+    /// A frame received from the bus at `now_s`. Untrusted input: must not panic.
+    fn receive(&mut self, now_s: f64, frame: &Frame);
+
+    /// Advances the device to `now_s` and pushes the frames due by then into `out`
+    /// (which the runner clears before each call).
+    fn advance(&mut self, now_s: f64, out: &mut Vec<Frame>);
+}
+
+impl SimBusDevice for SimDevice {
+    fn internal_rate_hz(&self) -> f64 {
+        self.config().internal_rate_hz
+    }
+
+    fn receive(&mut self, now_s: f64, frame: &Frame) {
+        SimDevice::receive(self, now_s, frame);
+    }
+
+    fn advance(&mut self, now_s: f64, out: &mut Vec<Frame>) {
+        SimDevice::advance(self, now_s, out);
+    }
+}
+
+/// A boxed device is one too, so that different kinds of simulated device can
+/// share one handle type: `RunningDevice<Box<dyn SimBusDevice + Send>>`.
+impl<D: SimBusDevice + ?Sized> SimBusDevice for Box<D> {
+    fn internal_rate_hz(&self) -> f64 {
+        (**self).internal_rate_hz()
+    }
+
+    fn receive(&mut self, now_s: f64, frame: &Frame) {
+        (**self).receive(now_s, frame);
+    }
+
+    fn advance(&mut self, now_s: f64, out: &mut Vec<Frame>) {
+        (**self).advance(now_s, out);
+    }
+}
 
 /// What a run of the device loop saw.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -39,12 +88,12 @@ pub enum RunnerError {
 }
 
 /// Runs `device` on `transport` until `stop` is set; returns what it saw.
-pub fn run<T: Transport>(
-    device: &mut SimDevice,
+pub fn run<D: SimBusDevice + ?Sized, T: Transport>(
+    device: &mut D,
     transport: &mut T,
     stop: &AtomicBool,
 ) -> Result<RunnerReport, RunnerError> {
-    let period = 1.0 / device.config().internal_rate_hz;
+    let period = 1.0 / device.internal_rate_hz();
     let mut out: Vec<Frame> = Vec::with_capacity(64);
     let mut report = RunnerReport::default();
     let start = clock::now_s();
@@ -87,18 +136,19 @@ pub fn run<T: Transport>(
     Ok(report)
 }
 
-/// A simulated device running on its own thread.
-pub struct RunningDevice {
+/// A simulated device (by default the hisrig CAN `SimDevice`) running on its own
+/// thread.
+pub struct RunningDevice<D = SimDevice> {
     stop: Arc<AtomicBool>,
-    join: Option<JoinHandle<(SimDevice, Result<RunnerReport, RunnerError>)>>,
+    join: Option<JoinHandle<(D, Result<RunnerReport, RunnerError>)>>,
 }
 
-impl RunningDevice {
+impl<D: SimBusDevice + Send + 'static> RunningDevice<D> {
     /// Starts `device` on a thread of its own, talking on `transport`.
     pub fn spawn<T: Transport + 'static>(
-        device: SimDevice,
+        device: D,
         transport: T,
-    ) -> std::io::Result<RunningDevice> {
+    ) -> std::io::Result<RunningDevice<D>> {
         Self::spawn_pinned(device, transport, None, None)
     }
 
@@ -108,11 +158,11 @@ impl RunningDevice {
     /// loop's on the loop's CPU, the simulation catches up first after any stall of
     /// the machine, so the loop never sees it as a silent device.
     pub fn spawn_pinned<T: Transport + 'static>(
-        mut device: SimDevice,
+        mut device: D,
         mut transport: T,
         priority: Option<i32>,
         cpu: Option<usize>,
-    ) -> std::io::Result<RunningDevice> {
+    ) -> std::io::Result<RunningDevice<D>> {
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         let join = std::thread::Builder::new()
@@ -141,7 +191,7 @@ impl RunningDevice {
     }
 
     /// Stops the thread and returns the device (for inspection) and the report.
-    pub fn stop(mut self) -> (Option<SimDevice>, Result<RunnerReport, RunnerError>) {
+    pub fn stop(mut self) -> (Option<D>, Result<RunnerReport, RunnerError>) {
         self.stop.store(true, Ordering::Relaxed);
         match self.join.take().map(|j| j.join()) {
             Some(Ok((device, report))) => (Some(device), report),
@@ -150,7 +200,7 @@ impl RunningDevice {
     }
 }
 
-impl Drop for RunningDevice {
+impl<D> Drop for RunningDevice<D> {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
         if let Some(j) = self.join.take() {

@@ -34,9 +34,11 @@ pub struct Args {
     /// [crosswind], [gust], [aero]; as `hisrig sim --config`) [default: built-in defaults].
     #[arg(long, value_name = "FILE")]
     pub vehicle: Option<PathBuf>,
-    /// sim (in-process simulated device) or hisrig-can:IFACE (e.g. hisrig-can:vcan0;
-    /// can:IFACE is the same) [default: sim].
-    #[arg(long, value_name = "sim|can:IFACE")]
+    /// sim (in-process simulated device), sim:canopen (the simulated CANopen
+    /// rig, in-process), hisrig-can:IFACE (e.g. hisrig-can:vcan0; can:IFACE is the
+    /// same) or canopen:IFACE (CiA 402 drives described by the config's
+    /// [canopen] table) [default: sim].
+    #[arg(long, value_name = "sim|sim:canopen|can:IFACE|canopen:IFACE")]
     pub device: Option<String>,
     /// The wheelset on the rig, 1 (leading) to 4 [default: 1].
     #[arg(long, value_name = "1..4")]

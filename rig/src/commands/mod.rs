@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod can;
+pub mod canopen;
 pub mod comfort;
 pub mod hil;
 pub mod hpu;
@@ -31,6 +32,9 @@ pub fn rig_config(config: Option<&Path>, device: Option<&str>) -> Result<RigConf
         cfg.rig.device = d
             .parse()
             .map_err(|e| CommandError::Usage(format!("--device = {e}")))?;
+        // Some checks depend on the device (the CANopen bus load).
+        cfg.validate()
+            .map_err(|e| CommandError::Usage(format!("with --device {d}: {}", e.0)))?;
     }
     Ok(cfg)
 }

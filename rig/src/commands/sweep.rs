@@ -24,9 +24,11 @@ pub struct Args {
     /// Rig config (TOML: [rig], [sweep], [safety], [simdev], [his]) [default: built-in defaults].
     #[arg(long, value_name = "RIG.toml")]
     pub config: Option<PathBuf>,
-    /// sim (in-process simulated device) or hisrig-can:IFACE (e.g. hisrig-can:vcan0;
-    /// can:IFACE is the same).
-    #[arg(long, value_name = "sim|can:IFACE")]
+    /// sim (in-process simulated device), sim:canopen (the simulated CANopen
+    /// rig, in-process), hisrig-can:IFACE (e.g. hisrig-can:vcan0; can:IFACE is the
+    /// same) or canopen:IFACE (CiA 402 drives described by the config's
+    /// [canopen] table).
+    #[arg(long, value_name = "sim|sim:canopen|can:IFACE|canopen:IFACE")]
     pub device: Option<String>,
     /// roll, heave or both [default: both].
     #[arg(long, value_name = "roll|heave|both")]

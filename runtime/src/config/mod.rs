@@ -9,6 +9,7 @@ mod sweep;
 
 use std::path::Path;
 
+use hisrig_drivers::canopen::master::CanopenConfig;
 use hisrig_drivers::device::DeviceSpec;
 use hisrig_drivers::simdev::SimDeviceConfig;
 use hisrig_model::his::HisParams;
@@ -37,6 +38,8 @@ pub struct RigConfig {
     pub hpu: HpuSection,
     /// Hardware-in-the-loop co-simulation (`hisrig hil`).
     pub hil: HilSection,
+    /// The CANopen nodes, when `rig.device` is `canopen:IFACE` or `sim:canopen`.
+    pub canopen: CanopenConfig,
 }
 
 /// `[rig]`.
@@ -45,8 +48,10 @@ pub struct RigConfig {
 pub struct RigSection {
     /// Control loop rate (Hz), 100..=5000.
     pub rate_hz: f64,
-    /// The device: `sim` (in-process simulated device) or `hisrig-can:IFACE`
-    /// (the hisrig CAN protocol on SocketCAN; `can:IFACE` is the same).
+    /// The device: `sim` (in-process simulated device), `sim:canopen` (the
+    /// simulated CANopen rig, in-process), `hisrig-can:IFACE` (the hisrig CAN
+    /// protocol on SocketCAN; `can:IFACE` is the same) or `canopen:IFACE`
+    /// (CiA 402 drives, see `[canopen]`).
     pub device: DeviceSpec,
     /// SCHED_FIFO priority of the loop thread, 1..=99.
     pub priority: i32,
@@ -123,6 +128,23 @@ impl RigConfig {
             .map_err(|e| ConfigError(e.to_string()))?;
         self.hpu.validate()?;
         self.hil.validate()?;
+        self.canopen
+            .validate()
+            .map_err(|e| ConfigError(e.to_string()))?;
+        if r.device.is_canopen() {
+            let load =
+                hisrig_drivers::canopen::master::busload::canopen_busload(&self.canopen, r.rate_hz);
+            if !load.within_budget() {
+                return Err(ConfigError(format!(
+                    "rig.rate_hz = {}: the CANopen PDO set takes {:.1} % of the {} kbit/s bus at this rate, \
+                     above canopen.busload_budget = {:.0} % (see `hisrig can busload --protocol canopen`)",
+                    r.rate_hz,
+                    load.total * 100.0,
+                    self.canopen.bitrate_bps / 1000,
+                    load.budget * 100.0
+                )));
+            }
+        }
         Ok(())
     }
 }

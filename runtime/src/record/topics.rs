@@ -307,6 +307,12 @@ pub struct Measured {
     /// setpoint_right_m - position_right_m, m
     #[serde(default = "nan", skip_serializing_if = "unknown")]
     pub tracking_error_right_m: f64,
+    /// time since the device sampled the left feedback (CANopen: since its SYNC), s; left out where the device does not say
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub sample_age_left_s: f64,
+    /// time since the device sampled the right feedback, s
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub sample_age_right_s: f64,
 }
 
 impl Topic for Measured {
@@ -338,7 +344,17 @@ impl Measured {
             feedback_age_right_s: age_s[1],
             tracking_error_left_m: setpoint_m[0] - position_m[0],
             tracking_error_right_m: setpoint_m[1] - position_m[1],
+            sample_age_left_s: f64::NAN,
+            sample_age_right_s: f64::NAN,
         }
+    }
+
+    /// The same, with the time since the device sampled each feedback
+    /// (`[left, right]`, s; NaN where the device does not say).
+    pub fn with_sample_age_s(mut self, age_s: [f64; 2]) -> Self {
+        self.sample_age_left_s = age_s[0];
+        self.sample_age_right_s = age_s[1];
+        self
     }
 
     /// Positions, `[left, right]` (m).

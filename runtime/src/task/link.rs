@@ -31,11 +31,16 @@ pub fn observation(m: &Measurements) -> Observation {
         sequence_errors: s.value.peer_sequence_errors,
         received_s: s.received_s,
     });
+    let mut node_alarms = hisrig_safety::NodeAlarms::new();
+    for a in m.node_alarms.iter() {
+        node_alarms.push(node_alarm(a));
+    }
     let l = &m.link;
     Observation {
         actuators,
         pressures_pa: m.pressures_pa,
         pressures_received_s: m.pressures_received_s,
+        pressures_absent: m.pressures_absent,
         device,
         link: LinkCounters {
             crc_errors: l.rx_bad_crc,
@@ -50,6 +55,33 @@ pub fn observation(m: &Measurements) -> Observation {
                 BusState::BusOff => hisrig_safety::BusState::BusOff,
                 BusState::Down => hisrig_safety::BusState::Down,
             },
+        },
+        node_alarms,
+    }
+}
+
+/// The safety layer's view of a node alarm.
+fn node_alarm(a: &dev::NodeAlarm) -> hisrig_safety::NodeAlarm {
+    use dev::NodeCondition as D;
+    use hisrig_safety::NodeCondition as S;
+    hisrig_safety::NodeAlarm {
+        node: a.node,
+        role: a.role,
+        condition: match a.condition {
+            D::HeartbeatLost { age_s, limit_s } => S::HeartbeatLost { age_s, limit_s },
+            D::PdoStale { age_s, limit_s } => S::PdoStale { age_s, limit_s },
+            D::Emergency {
+                code,
+                register,
+                text,
+            } => S::Emergency {
+                code,
+                register,
+                text,
+            },
+            D::DriveFault { statusword } => S::DriveFault { statusword },
+            D::FollowingError { statusword } => S::FollowingError { statusword },
+            D::LeftOperational { state } => S::LeftOperational { state },
         },
     }
 }
