@@ -4,6 +4,7 @@
 
 use hisrig_drivers::canopen::bus_lock::BusLock;
 use hisrig_drivers::canopen::master::{start_up, CanopenDevice};
+use hisrig_drivers::canopen::sim::SimCanopenRig;
 use hisrig_drivers::device::{Device, DeviceSpec};
 use hisrig_drivers::hisrig_can::HisrigCanDevice;
 use hisrig_drivers::simdev::runner::RunningDevice;
@@ -54,7 +55,25 @@ pub fn open(cfg: &RigConfig) -> Result<OpenDevice, RuntimeError> {
             }
         }
         DeviceSpec::SimCanopen => {
-            return Err(RuntimeError::Config("sim:canopen: being built".into()));
+            let (ctrl, dev) = memory::pair(MEMORY_BUS_FRAMES);
+            let sim = SimCanopenRig::new(cfg.simdev.clone(), cfg.his, &cfg.canopen)
+                .map_err(|e| RuntimeError::Config(e.to_string()))?;
+            let cpu = loop_cpu(cfg.rig.cpu);
+            let thread = RunningDevice::spawn_pinned(
+                sim,
+                dev,
+                Some((cfg.rig.priority + 5).min(99)),
+                Some(cpu),
+            )
+            .map_err(|e| {
+                failed(format!(
+                    "cannot start the simulated CANopen rig's thread: {e}"
+                ))
+            })?;
+            OpenDevice {
+                device: canopen(cfg, ctrl)?,
+                guards: vec![Box::new(thread)],
+            }
         }
         DeviceSpec::Sim => {
             let (ctrl, dev) = memory::pair(MEMORY_BUS_FRAMES);

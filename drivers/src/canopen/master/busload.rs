@@ -65,7 +65,7 @@ pub fn canopen_busload(cfg: &CanopenConfig, rate_hz: f64) -> CanopenBusLoad {
         });
     };
     add("SYNC".into(), 0x080, 0, cycle);
-    let forces = cfg.forces.as_ref();
+    let forces = cfg.force_node();
     for (role, axis) in [("left axis", &cfg.left), ("right axis", &cfg.right)] {
         let id = axis.node as u16;
         add(

@@ -98,8 +98,10 @@ pub struct CanopenConfig {
     pub left: AxisConfig,
     /// The right axis.
     pub right: AxisConfig,
-    /// The force / pressure measuring node (CiA 404), if the drives do not
-    /// measure force themselves.
+    /// Forces (and pressures) from the `[canopen.forces]` node; `false`: from
+    /// the drives' own force actual value 0x6077, and no pressures.
+    pub force_node: bool,
+    /// The force / pressure measuring node (CiA 404), used when `force_node`.
     pub forces: Option<ForceNodeConfig>,
 }
 
@@ -177,6 +179,7 @@ impl Default for CanopenConfig {
                 node: 2,
                 ..AxisConfig::default()
             },
+            force_node: true,
             forces: Some(ForceNodeConfig::default()),
         }
     }
@@ -376,7 +379,14 @@ impl CanopenConfig {
             ("left.node", self.left.validate("left")?),
             ("right.node", self.right.validate("right")?),
         ];
-        if let Some(f) = &self.forces {
+        if self.force_node && self.forces.is_none() {
+            return Err(bad(
+                "force_node",
+                true,
+                "needs a [canopen.forces] table (or force_node = false: forces from the drives)",
+            ));
+        }
+        if let Some(f) = self.force_node() {
             ids.push(("forces.node", f.validate()?));
         }
         for (i, (field, id)) in ids.iter().enumerate() {
@@ -397,8 +407,13 @@ impl CanopenConfig {
         (
             id(self.left.node),
             id(self.right.node),
-            self.forces.as_ref().map(|f| id(f.node)),
+            self.force_node().map(|f| id(f.node)),
         )
+    }
+
+    /// The force node, when the rig uses one.
+    pub fn force_node(&self) -> Option<&ForceNodeConfig> {
+        self.forces.as_ref().filter(|_| self.force_node)
     }
 }
 

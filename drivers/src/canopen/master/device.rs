@@ -160,7 +160,7 @@ impl<T: Transport> CanopenDevice<T> {
             target_inc: commissioned.start_positions[i],
             progress: Progress::Reached,
         };
-        let f = cfg.forces.as_ref();
+        let f = cfg.force_node();
         let mut meas = Measurements::default();
         if layout.forces.as_ref().is_none_or(|f| f.pressures.is_none()) {
             meas.pressures_absent = true;

@@ -12,6 +12,7 @@ use crate::canopen::eds::{self, ParsedFile};
 use crate::canopen::nmt::{decode_error_control, NmtCommand, NmtState};
 use crate::canopen::pdo::{remap_writes, MappedObject, PdoComm, PdoDirection, PdoMapping};
 use crate::canopen::sdo::client::{SdoClient, SdoError};
+use crate::canopen::sdo::AbortCode;
 use crate::canopen::{cob, NodeId};
 use crate::transport::{BusEvent, Transport};
 
@@ -211,7 +212,7 @@ pub fn start_up<T: Transport>(
             is_axis: true,
         },
     ];
-    if let (Some(f), Some(id)) = (&cfg.forces, forces) {
+    if let (Some(f), Some(id)) = (cfg.force_node(), forces) {
         nodes.push(Node {
             role: "forces",
             id,
@@ -316,7 +317,7 @@ pub fn start_up<T: Transport>(
                 n,
                 axis_cfg.velocity_offset,
             )?);
-        } else if let Some(f) = &cfg.forces {
+        } else if let Some(f) = cfg.force_node() {
             force_layout = Some(read_force_layout(bus, &mut sdo, n, f)?);
         }
     }
@@ -595,7 +596,7 @@ fn default_pdo_writes(cfg: &CanopenConfig, n: &Node) -> Vec<(u16, u8, Vec<u8>)> 
             0,
             &comm(cob::tpdo(1, id), 1),
             // With a force node the drive's own force would only load the bus.
-            &if cfg.forces.is_some() {
+            &if cfg.force_node().is_some() {
                 mapping(&[(0x6041, 0, 16), (0x6064, 0, 32)])
             } else {
                 mapping(&[(0x6041, 0, 16), (0x6064, 0, 32), (0x6077, 0, 16)])
@@ -607,7 +608,7 @@ fn default_pdo_writes(cfg: &CanopenConfig, n: &Node) -> Vec<(u16, u8, Vec<u8>)> 
             &off(cob::tpdo(2, id)),
             &mapping(&[]),
         ));
-    } else if let Some(f) = &cfg.forces {
+    } else if let Some(f) = cfg.force_node() {
         w.extend(remap_writes(
             PdoDirection::Transmit,
             0,
@@ -664,7 +665,13 @@ fn read_pdo<T: Transport>(
         error,
     };
     let (comm_index, map_index) = (direction.comm_index(k), direction.mapping_index(k));
-    let cob_id = sdo.upload_u32(bus, n.id, comm_index, 1).map_err(sdo_err)?;
+    // A PDO the node does not have (fewer than four) is not an error.
+    let cob_id = match sdo.upload_u32(bus, n.id, comm_index, 1) {
+        Err(SdoError::Abort { code, .. }) if code == AbortCode::OBJECT_DOES_NOT_EXIST => {
+            return Ok(None)
+        }
+        r => r.map_err(sdo_err)?,
+    };
     if cob_id & 0x8000_0000 != 0 {
         return Ok(None);
     }
