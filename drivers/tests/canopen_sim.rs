@@ -1,8 +1,8 @@
 //! The simulated CANopen rig on its own real-time thread (`RunningDevice`), on
 //! the in-memory bus: an SDO client reads every node's identity, and the rig's
 //! own master starts it up (`master::start_up`) and drives both axes through
-//! `master::CanopenDevice` in real time. The same code as over vcan, only the
-//! transport differs.
+//! `master::CanopenDevice` in real time, without allocating on the real-time
+//! path. The same code as over vcan, only the transport differs.
 
 use std::time::Duration;
 
@@ -20,6 +20,9 @@ use hisrig_drivers::simdev::runner::RunningDevice;
 use hisrig_drivers::simdev::SimDeviceConfig;
 use hisrig_drivers::transport::memory;
 use hisrig_model::his::HisParams;
+
+// Counts allocations per thread: the master's read and write must make none.
+hisrig_alloc_count::install!();
 
 /// The rig with an RPDO watchdog wide enough for the multi-millisecond stalls
 /// of a shared virtual machine: these tests are about the protocol path.
@@ -80,7 +83,11 @@ fn the_masters_start_up_and_device_enable_the_rig_and_follow_a_setpoint() {
     let mut t = start;
     let mut enabled_at = None;
     let mut last = None;
+    let mut allocations_at_400 = 0;
     for cycle in 0..700 {
+        if cycle == 400 {
+            allocations_at_400 = hisrig_alloc_count::count();
+        }
         t += 0.001;
         clock::sleep_until(t);
         let now = clock::now_s();
@@ -97,6 +104,9 @@ fn the_masters_start_up_and_device_enable_the_rig_and_follow_a_setpoint() {
         // A full queue on a stalled machine is not this test's business.
         let _ = dev.write(now, &outputs);
     }
+    // Enabled and following from cycle 400 on: the real-time path allocates
+    // nothing (the test's own loop neither).
+    assert_eq!(hisrig_alloc_count::count() - allocations_at_400, 0);
     let m = last.unwrap();
     let (rig, report) = running.stop();
     let rig = rig.expect("the rig thread ran");

@@ -210,7 +210,7 @@ pub enum Cause {
     },
     /// A node of a multi-node device (a CANopen drive or measuring node) reports
     /// or shows a condition: heartbeat lost, process data stale, emergency,
-    /// drive fault, following error, or it left OPERATIONAL.
+    /// drive fault, following error, or it left OPERATIONAL (never a warning).
     Node(NodeAlarm),
     /// The test program stopped the run for its own reason (see [`AbortReason`]).
     ProgramAbort {

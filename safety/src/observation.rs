@@ -190,6 +190,12 @@ pub enum NodeCondition {
         /// The statusword.
         statusword: u16,
     },
+    /// Its drive sets the statusword's warning bit (7): recorded, the run goes
+    /// on.
+    Warning {
+        /// The statusword.
+        statusword: u16,
+    },
     /// It left the NMT state OPERATIONAL on its own (or was told to by another
     /// master).
     LeftOperational {
@@ -199,6 +205,11 @@ pub enum NodeCondition {
 }
 
 impl NodeCondition {
+    /// True for what stops a run (all but a drive's warning).
+    pub fn is_fault(&self) -> bool {
+        !matches!(self, NodeCondition::Warning { .. })
+    }
+
     /// True for what the node latches itself and a fault reset clears (its
     /// emergency, its drive fault); the others must be gone before a reset.
     pub fn is_device_side(&self) -> bool {
@@ -247,6 +258,9 @@ impl std::fmt::Display for NodeAlarm {
             }
             NodeCondition::FollowingError { statusword } => {
                 write!(f, "following error (statusword 0x{statusword:04X})")
+            }
+            NodeCondition::Warning { statusword } => {
+                write!(f, "drive warning (statusword 0x{statusword:04X})")
             }
             NodeCondition::LeftOperational { state } => {
                 write!(f, "left OPERATIONAL (now {state})")

@@ -195,7 +195,7 @@ pub fn preflight(
             }
         }
     }
-    if let Some(alarm) = obs.node_alarms.first() {
+    if let Some(alarm) = obs.node_alarms.iter().find(|a| a.condition.is_fault()) {
         report.fail(Check::DeviceReady, Cause::Node(alarm));
     }
     let state = obs.device.map(|d| d.state);

@@ -87,6 +87,9 @@ pub enum Event {
     /// The bus went error-warning or error-passive: the run goes on (bus-off and
     /// down are faults), but frames may soon be lost.
     BusDegraded(BusState),
+    /// A node started reporting a warning (a drive's statusword bit 7): the run
+    /// goes on.
+    NodeWarning(crate::observation::NodeAlarm),
 }
 
 /// The events of one cycle (since the previous decision). More than fit are
@@ -154,6 +157,9 @@ pub struct Supervisor {
     strict: bool,
     /// The bus state of the previous observation.
     bus: BusState,
+    /// The nodes that reported a warning in the previous observation (bit =
+    /// node id).
+    warning_nodes: u128,
 }
 
 impl Supervisor {
@@ -183,6 +189,7 @@ impl Supervisor {
             hpu: None,
             strict: false,
             bus: BusState::Active,
+            warning_nodes: 0,
         })
     }
 
@@ -341,10 +348,21 @@ impl Supervisor {
         if let Some(c) = check_device(obs.device.as_ref(), self.limits.device_fault_mask) {
             causes.push(c);
         }
-        // A node's alarm stops a run in any state, like the device's own fault.
+        // A node's alarm stops a run in any state, like the device's own fault;
+        // a warning is reported once when it appears.
+        let mut warning_nodes = 0u128;
         for alarm in obs.node_alarms.iter() {
-            causes.push(Cause::Node(alarm));
+            if alarm.condition.is_fault() {
+                causes.push(Cause::Node(alarm));
+            } else {
+                let bit = 1u128 << (alarm.node & 0x7F);
+                if self.warning_nodes & bit == 0 {
+                    self.events.push(Event::NodeWarning(alarm));
+                }
+                warning_nodes |= bit;
+            }
         }
+        self.warning_nodes = warning_nodes;
         if state.device_in_use() {
             check_freshness(&self.limits, obs, now_s, &mut causes);
             check_measurements(&self.limits, obs, &mut causes);
@@ -820,6 +838,28 @@ mod tests {
             ..emcy
         })));
         assert!(!Cause::Node(emcy).same_condition(&Cause::Node(lost)));
+
+        // A drive's warning is an event, once, not a fault.
+        let (mut s, mut t) = running(Supervisor::new(Limits::default(), DT).unwrap());
+        let warning = NodeAlarm {
+            node: 1,
+            role: "left axis",
+            condition: NodeCondition::Warning { statusword: 0x10B7 },
+        };
+        let mut warnings = 0;
+        for _ in 0..3 {
+            t += DT;
+            let mut o = obs(t, DeviceState::Enabled, [0.0; 2]);
+            o.node_alarms.push(warning);
+            assert_eq!(s.observe(t, &o), RunState::Running);
+            warnings += s
+                .filter([0.0; 2])
+                .events
+                .iter()
+                .filter(|e| matches!(e, Event::NodeWarning(_)))
+                .count();
+        }
+        assert_eq!(warnings, 1);
 
         // In Idle, an alarm fails the pre-run check that arming needs.
         let (mut s, t) = rested();

@@ -53,6 +53,11 @@ pub enum NodeCondition {
         /// Statusword.
         statusword: u16,
     },
+    /// The drive sets its statusword's warning bit (recorded, not a fault).
+    Warning {
+        /// Statusword.
+        statusword: u16,
+    },
     /// The node left NMT OPERATIONAL.
     LeftOperational {
         /// The NMT state it reports now.

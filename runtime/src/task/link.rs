@@ -81,6 +81,7 @@ fn node_alarm(a: &dev::NodeAlarm) -> hisrig_safety::NodeAlarm {
             },
             D::DriveFault { statusword } => S::DriveFault { statusword },
             D::FollowingError { statusword } => S::FollowingError { statusword },
+            D::Warning { statusword } => S::Warning { statusword },
             D::LeftOperational { state } => S::LeftOperational { state },
         },
     }

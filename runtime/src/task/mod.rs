@@ -181,6 +181,10 @@ impl<P: TestProgram> RigTask<P> {
                     let _ = write!(text, "bus {state:?}: frames may be lost");
                     EventKind::Warning
                 }
+                SafetyEvent::NodeWarning(alarm) => {
+                    let _ = write!(text, "{alarm}");
+                    EventKind::Warning
+                }
             };
             self.event(t, kind, &text);
         }

@@ -192,11 +192,6 @@ impl<T: Transport> CanopenDevice<T> {
         }
     }
 
-    /// The transport, e.g. to close it.
-    pub fn into_transport(self) -> T {
-        self.transport
-    }
-
     /// The CiA 402 state of each axis, as its latest statusword says.
     pub fn axis_states(&self) -> [Option<State>; 2] {
         self.axes
@@ -370,6 +365,13 @@ impl<T: Transport> CanopenDevice<T> {
                     condition: NodeCondition::DriveFault { statusword: sw },
                 });
             }
+            if let Some(sw) = a.statusword.filter(|sw| cia402::statusword::warning(*sw)) {
+                m.node_alarms.push(NodeAlarm {
+                    node: self.nodes[i].id.get(),
+                    role: self.nodes[i].role,
+                    condition: NodeCondition::Warning { statusword: sw },
+                });
+            }
             if let (Some(sw), Some(State::OperationEnabled)) = (a.statusword, state) {
                 if sw & cia402::statusword::CSP_FOLLOWING_ERROR != 0 {
                     m.node_alarms.push(NodeAlarm {
@@ -501,6 +503,25 @@ impl<T: Transport> CanopenDevice<T> {
     fn send(&mut self, frame: &Frame) -> Result<(), DeviceError> {
         let r = self.transport.send(frame);
         self.meas.link.on_send(r)
+    }
+}
+
+impl<T: Transport> Drop for CanopenDevice<T> {
+    /// Puts every node back to PRE-OPERATIONAL when the run lets go of the rig
+    /// (off the real-time thread: the session drops the device after the loop):
+    /// a node that stops hearing the master while OPERATIONAL faults, one in
+    /// PRE-OPERATIONAL waits for the next start-up.
+    fn drop(&mut self) {
+        for n in &self.nodes[..self.node_count] {
+            let frame = nmt::NmtCommand::EnterPreOperational.frame(Some(n.id));
+            if let Err(e) = self.transport.send(&frame) {
+                tracing::warn!(
+                    "{} ({}): NMT enter pre-operational not sent at the end of the run: {e}",
+                    n.role,
+                    n.id
+                );
+            }
+        }
     }
 }
 

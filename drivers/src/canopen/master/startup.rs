@@ -107,7 +107,7 @@ pub enum StartupError {
     /// A drive reports a fault before anything started: the rig's reset rules
     /// apply (clear it on the drive, or `hisrig canopen sdo-write` after finding
     /// its cause), the master does not reset it on its own.
-    #[error("{role} ({node}): the drive is in {state} (statusword 0x{statusword:04X}, error code 0x603F = 0x{error_code:04X}); clear the cause and reset the drive, then start again")]
+    #[error("{role} ({node}): the drive is in {state} (statusword 0x{statusword:04X}, error code 0x603F = 0x{error_code:04X}); find and clear the cause, reset the drive (e.g. `hisrig canopen nmt --can IFACE --node {} reset-node`), then start again", node.get())]
     DriveFault {
         /// The node's role.
         role: &'static str,

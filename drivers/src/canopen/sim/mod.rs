@@ -255,7 +255,8 @@ impl InjectionKind {
 /// moment, then applies the RPDOs received since the previous SYNC. RPDOs of
 /// type 254/255 apply on arrival, event-driven TPDOs (254/255) go every event
 /// timer 0x18xx sub 5 (ms, 0 = never). An RPDO of the wrong length is ignored
-/// with EMCY 0x8210 (once, until one of the right length comes).
+/// with EMCY 0x8210 when shorter than its mapping, 0x8220 when longer (once,
+/// until one of the right length comes).
 ///
 /// **Axes (CiA 402, CSP).** The applied controlword goes through
 /// `DriveStateMachine::on_controlword` (one transition per controlword;

@@ -40,8 +40,10 @@ pub(super) const TIME_TOL_S: f64 = 1e-9;
 pub mod emcy_code {
     /// Heartbeat of the master lost (CiA 301).
     pub const HEARTBEAT: u16 = 0x8130;
-    /// RPDO of the wrong length, not processed (CiA 301).
+    /// RPDO shorter than its mapping, not processed (CiA 301).
     pub const RPDO_LENGTH: u16 = 0x8210;
+    /// RPDO longer than its mapping, not processed (CiA 301: PDO length exceeded).
+    pub const RPDO_LENGTH_EXCEEDED: u16 = 0x8220;
     /// No RPDO within the `[simdev]` watchdog while operation enabled (CiA 301).
     pub const RPDO_TIMEOUT: u16 = 0x8250;
     /// Following error (CiA 402).
@@ -636,12 +638,13 @@ impl Node {
         if data.len() != m.frame_len() {
             if self.comm.errors & errors::PDO_LENGTH == 0 {
                 self.comm.errors |= errors::PDO_LENGTH;
-                self.comm.emcy(
-                    &mut self.od,
-                    t_s,
-                    emcy_code::RPDO_LENGTH,
-                    error_register::COMMUNICATION,
-                );
+                let code = if data.len() < m.frame_len() {
+                    emcy_code::RPDO_LENGTH
+                } else {
+                    emcy_code::RPDO_LENGTH_EXCEEDED
+                };
+                self.comm
+                    .emcy(&mut self.od, t_s, code, error_register::COMMUNICATION);
             }
             return;
         }
