@@ -55,6 +55,12 @@ fn an_sdo_client_reads_every_nodes_identity() {
         );
         let text = sdo.upload_string(&mut bus, node, 0x1008, 0).unwrap();
         assert_eq!(text, name);
+        // The fault injection object answers as any other (here: switched on
+        // and off again).
+        for sub in [6u8, 7] {
+            sdo.download_u8(&mut bus, node, 0x2100, sub, 1).unwrap();
+            sdo.download_u8(&mut bus, node, 0x2100, sub, 0).unwrap();
+        }
     }
     let (rig, report) = running.stop();
     let report = report.unwrap();

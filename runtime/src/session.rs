@@ -204,10 +204,13 @@ impl<X: ProgramTopics> Session<X> {
             .map_err(|_| RuntimeError::Thread("the loop thread panicked".into()));
         drop(latency_hold);
         let (setup, report, task) = joined?;
-        drop(guards);
         let hpu_last = hpu.as_ref().map(|p| p.shared().read());
         drop(hpu);
+        // The device first (a CANopen master puts its nodes back to
+        // PRE-OPERATIONAL as it goes), then the simulated device's thread and the
+        // bus lock.
         let (producer, program) = task.into_parts();
+        drop(guards);
         let dropped = producer.dropped();
         drop(producer);
         let record = recorder.finish()?;

@@ -61,6 +61,7 @@ def main():
         network.add_node(remote)
         # The emulated guest is slow: the package's 0.3 s default is too short.
         remote.sdo.RESPONSE_TIMEOUT = 3.0
+        remote.sdo.MAX_RETRIES = 3
         if fault == "heartbeat-stop":
             remote.sdo.download(0x2100, 6, bytes([1]))
         elif fault == "tpdo-stop":

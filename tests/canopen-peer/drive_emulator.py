@@ -1,19 +1,11 @@
 #!/usr/bin/env python3
-"""The simulated rig's three CANopen nodes, written from CiA 301 / 402 / 404 on
-Python's `canopen` package (an independent peer for hisrig's CANopen master):
-node 1 = left axis, node 2 = right axis (CiA 402, hisrig-sim-axis.eds), node 3 =
-force / pressure node (CiA 404, hisrig-sim-forces.eds), each a canopen.LocalNode
-(object dictionary, SDO server, heartbeat producer) plus the glue it lacks here:
-boot-up on start and on NMT reset, NMT gating, and a SYNC consumer that applies
-the RPDOs received since the last SYNC, steps a CiA 402 state machine and a plant,
-and sends the TPDOs as they are mapped in the object dictionary at that moment.
-
-Plant: each axis's position follows its target through a first-order lag
-(20 ms) while operation is enabled; force = 200 N/mm x position + 5 N/(mm/s) x
-velocity (node 3, 0x9130 sub 1 / 2, 0.1 N); pressures 6.5 MPa (0x7130 sub 3..8,
-kPa). Prints every NMT and CiA 402 state change, and a summary line at exit.
-
-    drive_emulator.py [CHANNEL] [--interface socketcan] [--duration-s S]
+"""The simulated rig's three CANopen nodes (left and right CiA 402 axes 1 and 2,
+CiA 404 force / pressure node 3) on Python's `canopen` package, written from the
+standards: an independent peer for hisrig's CANopen master. Each node is a
+canopen.LocalNode with the shipped EDS, plus the glue LocalNode lacks: boot-up on
+start and NMT reset, NMT gating, and a SYNC consumer that applies the RPDOs, steps
+the CiA 402 state machine and the plant, and sends the TPDOs as mapped. See
+README.md.   drive_emulator.py [CHANNEL] [--interface socketcan|virtual]
 """
 import argparse
 import math
@@ -81,11 +73,10 @@ class Node:
         self.reset(application=True)
 
     def var(self, index, sub):
-        key = (index, sub)
-        if key not in self.vars:
+        if (index, sub) not in self.vars:
             obj = self.ln.object_dictionary[index]
-            self.vars[key] = obj if isinstance(obj, ODVariable) else obj[sub]
-        return self.vars[key]
+            self.vars[index, sub] = obj if isinstance(obj, ODVariable) else obj[sub]
+        return self.vars[index, sub]
 
     def raw(self, index, sub):
         data = self.ln.data_store.get(index, {}).get(sub)
@@ -112,7 +103,7 @@ class Node:
         self.show_nmt()
 
     def reset_application(self):
-        pass
+        """What a reset node resets beyond the object dictionary."""
 
     def show_nmt(self):
         state = self.ln.nmt._state
@@ -158,10 +149,8 @@ class Node:
         rx, self.rx = self.rx, {}
         for cob, _, entries in self.pdos(0x1400):
             data = rx.get(cob & 0x7FF)
-            if cob & 0x80000000 or data is None:
-                continue
-            if sum(size for _, _, size in entries) > len(data):
-                continue  # too short (a drive would raise EMCY 0x8210)
+            if cob & 0x80000000 or data is None or sum(size for _, _, size in entries) > len(data):
+                continue  # off, not received, or too short (a drive would raise EMCY 0x8210)
             offset = 0
             for index, sub, size in entries:
                 self.ln.data_store.setdefault(index, {})[sub] = data[offset:offset + size]
@@ -197,10 +186,8 @@ class Axis(Node):
             self.position += (target - self.position) * (1.0 - math.exp(-dt_s / TAU_S))
         self.velocity = (self.position - before) / dt_s if dt_s > 0 else 0.0
         sw = STATUSWORD[state] | 0x0200  # remote
-        if state in ("ready to switch on", "switched on", "operation enabled", "quick stop active"):
-            sw |= 0x0010  # voltage enabled
-        if state == "operation enabled" and self.get(0x6060) == 8:
-            sw |= 0x1000  # CSP: the drive follows the target
+        sw |= 0x0010 if state in ("ready to switch on", "switched on", "operation enabled", "quick stop active") else 0
+        sw |= 0x1000 if state == "operation enabled" and self.get(0x6060) == 8 else 0  # CSP: follows the target
         self.set(0x6041, 0, sw)
         self.set(0x6064, 0, int(round(self.position)))
         self.set(0x606C, 0, int(round(self.velocity)))
@@ -209,7 +196,9 @@ class Axis(Node):
         self.set(0x6077, 0, max(-32768, min(32767, int(round(self.force_n() / rated_n * 1000.0)))))
 
     def force_n(self):
-        return SPRING_N_PER_MM * self.position / INC_PER_MM + DAMPER_N_PER_MM_S * self.velocity / INC_PER_MM
+        """The load on the rod, as hisrig's load cells count it: the spring and damper push
+        back, so +1 mm reads -200 N (hisrig's analysis takes K' from -force / stroke)."""
+        return -(SPRING_N_PER_MM * self.position + DAMPER_N_PER_MM_S * self.velocity) / INC_PER_MM
 
 
 class Forces(Node):
@@ -232,49 +221,42 @@ class Rig:
         self.forces = Forces(net, 3, "hisrig-sim-forces.eds")
         self.forces.update(self.axes)
         self.nodes = self.axes + [self.forces]
-        self.last_sync, self.first_sync, self.syncs, self.late, self.lags, self.wakes = None, None, 0, 0, [], []
+        self.last_sync, self.first_sync, self.syncs, self.late, self.max_lag = None, None, 0, 0, 0.0
         net.subscribe(0x080, self.on_sync)
 
     def on_sync(self, can_id, data, timestamp):
-        self.wakes.append(time.time() - timestamp)
         dt = min(max(timestamp - self.last_sync, 0.0), 0.5) if self.last_sync else 0.0
         self.last_sync = timestamp
         self.first_sync = self.first_sync or timestamp
         self.syncs += 1
-        for node in self.nodes:
-            if node.nmt == 5:
-                node.apply_rpdos()
+        for node in (n for n in self.nodes if n.nmt == 5):
+            node.apply_rpdos()
         for axis in self.axes:
             axis.step(dt if axis.nmt == 5 else 0.0)
         self.forces.update(self.axes)
-        for node in self.nodes:
-            if node.nmt == 5:
-                node.send_tpdos()
+        for node in (n for n in self.nodes if n.nmt == 5):
+            node.send_tpdos()
         lag = time.time() - timestamp
-        self.lags.append(lag)
+        self.max_lag = max(self.max_lag, lag)
         if dt and lag > dt:
             self.late += 1  # this SYNC's TPDOs went out after the next SYNC was due
 
     def summary(self):
         span = (self.last_sync - self.first_sync) if self.syncs > 1 else 0.0
         rate = (self.syncs - 1) / span if span > 0 else 0.0
-        lags = sorted(self.lags) or [0.0]
-        wakes = sorted(self.wakes) or [0.0]
-        print(f"wake p50 {wakes[len(wakes)//2]*1e3:.2f} ms max {wakes[-1]*1e3:.2f}; cpu {os.times()}")
         return (f"drive emulator: {self.syncs} SYNCs at {rate:.1f} Hz, TPDOs sent "
                 f"{[n.tpdos for n in self.nodes]}, {self.late} answered after the next SYNC was due, "
-                f"SYNC-to-TPDO p50 {lags[len(lags) // 2] * 1e3:.2f} ms, max {lags[-1] * 1e3:.2f} ms")
+                f"SYNC to TPDOs sent at most {self.max_lag * 1e3:.1f} ms")
 
 
-def run(interface, channel, stop, duration_s=0.0):
-    """Runs the rig on the bus until `stop` is set (or `duration_s` passes)."""
+def run(interface, channel, stop):
+    """Runs the rig on the bus until `stop` is set."""
     net = canopen.Network()
     net.connect(interface=interface, channel=channel)
     try:
         rig = Rig(net)
         print(f"drive emulator: nodes 1, 2, 3 on {interface}:{channel}", flush=True)
-        end = time.monotonic() + duration_s
-        while not stop.wait(0.1) and not (duration_s and time.monotonic() > end):
+        while not stop.wait(0.1):
             net.check()
         print(rig.summary(), flush=True)
     finally:
@@ -285,12 +267,11 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("channel", nargs="?", default=os.environ.get("HISRIG_VCAN", "vcan0"))
     p.add_argument("--interface", default="socketcan", help="python-can interface (socketcan, virtual)")
-    p.add_argument("--duration-s", type=float, default=0.0, help="stop after this long (0: at SIGTERM / SIGINT)")
     args = p.parse_args(argv)
     stop = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())
-    run(args.interface, args.channel, stop, args.duration_s)
+    run(args.interface, args.channel, stop)
     return 0
 
 

@@ -8,7 +8,8 @@ PDO mapping back and compares it with the DCF's, starts the nodes, produces SYNC
 machine by RPDO controlword writes (checking the statusword of their TPDOs at
 each step), moves them in roll (left +1 mm, right -1 mm, and back), checks that
 the positions follow and that the force node reports forces of the sign a
-positive stiffness gives, disables the axes and stops the nodes.
+positive stiffness gives (pushing back: hisrig's K' is -force / stroke),
+disables the axes and stops the nodes.
 
 Exit 0 when everything checked out, 1 with a message naming what did not; the
 last line printed is a JSON summary (rates, TPDOs received and missed, errors).
@@ -74,13 +75,18 @@ class Master:
             node = self.net.add_node(nid, os.path.join(EDS_DIR, dcf))
             node.sdo.RESPONSE_TIMEOUT = args.sdo_timeout_s
             node.nmt.add_heartbeat_callback(lambda state, nid=nid: self.on_heartbeat(nid, state))
+            node.emcy.add_callback(lambda e, nid=nid: self.on_emcy(nid, e))
             self.nodes[nid] = node
             self.booted[nid] = threading.Event()
         self.command = {nid: None for nid in AXES}  # (controlword, target) sent at each SYNC
-        self.feedback = {}  # (node, index, sub) -> value, from the TPDOs
+        # The PDOs as read back from the nodes: where each object sits. Frames are
+        # packed and unpacked with these directly: the PDO objects' per-variable
+        # path costs more than a SYNC period in the emulated guest.
+        self.rpdo_layout, self.where, self.latest = {}, {}, {}
         self.tpdo_times = {nid: [] for nid in DCFS}  # receive times of each node's TPDO1
-        self.sync_times, self.sync_running = [], False
+        self.sync_times, self.sync_lags, self.sync_running = [], [], False
         self.summary = {"ok": False, "sync_hz_target": args.sync_hz}
+        self.t_start = None  # while driving: the start of the rates' window
         self.net.subscribe(0x080, self.on_sync)
 
     def on_heartbeat(self, nid, state):
@@ -88,23 +94,34 @@ class Master:
         if state == 0:
             self.booted[nid].set()
 
+    def on_emcy(self, nid, e):
+        text = f"node {nid}: EMCY 0x{e.code:04X} ({e.get_desc() or 'no description'}), error register 0x{e.register:02X}"
+        self.summary.setdefault("emcy", []).append(text)
+        log(text)
+
     def on_sync(self, can_id, data, timestamp):
         self.sync_times.append(timestamp)
+        self.sync_lags.append(time.time() - timestamp)  # how far behind the bus this process runs
         for nid in AXES:
             cmd = self.command[nid]
             if cmd is not None:
-                rpdo = self.nodes[nid].rpdo[1]
-                rpdo[0x6040].raw, rpdo[0x607A].raw = cmd
-                rpdo.transmit()
+                cob, layout = self.rpdo_layout[nid]
+                values = {0x6040: cmd[0], 0x607A: cmd[1]}
+                self.net.send_message(cob, b"".join(st.pack(values[index]) for index, _, _, st in layout))
 
-    def on_tpdo(self, nid, number, pdo):
-        for var in pdo.map:
-            self.feedback[(nid, var.index, var.subindex)] = var.raw
+    def on_tpdo(self, nid, number, can_id, data, timestamp):
+        self.latest[can_id] = bytes(data)
         if number == 1:
-            self.tpdo_times[nid].append(pdo.timestamp)
+            self.tpdo_times[nid].append(timestamp)
+
+    def value(self, nid, index, sub=0):
+        """The latest value of an object a TPDO maps, None before the first."""
+        cob, offset, st = self.where[(nid, index, sub)]
+        data = self.latest.get(cob)
+        return st.unpack_from(data, offset)[0] if data is not None and len(data) >= offset + st.size else None
 
     def status(self, nid):
-        return self.feedback.get((nid, 0x6041, 0))
+        return self.value(nid, 0x6041)
 
     def wait(self, what, timeout_s, done):
         end = time.monotonic() + timeout_s
@@ -147,6 +164,12 @@ class Master:
             self.commission()
             self.drive()
         finally:
+            if self.t_start is not None:  # failed while driving: the rates so far
+                self.summary.update(self.rates(self.t_start, time.time()))
+            if self.sync_running and any(self.command.values()):
+                for nid in AXES:
+                    self.command[nid] = (0x0000, self.command[nid][1])  # disable voltage
+                time.sleep(5 * self.period_s)
             self.stop_sync()
             hb.stop()
 
@@ -157,9 +180,12 @@ class Master:
 
     def commission(self):
         a = self.args
-        self.net.scanner.search(limit=127)
-        self.wait("scan: nodes 1, 2, 3 answer", 2 * a.sdo_timeout_s,
-                  lambda: set(DCFS) <= set(self.net.scanner.nodes))
+        end = time.monotonic() + a.boot_timeout_s
+        while not set(DCFS) <= set(self.net.scanner.nodes):  # SDO reads of 0x1000 to nodes 1..127
+            if time.monotonic() > end:
+                raise Fail(f"scan: only nodes {sorted(self.net.scanner.nodes)} answered within {a.boot_timeout_s} s")
+            self.net.scanner.search(limit=127)
+            time.sleep(1.0)
         log(f"scan found nodes {sorted(self.net.scanner.nodes)}")
         for nid, node in self.nodes.items():
             expect = {(0x1000, 0): 0x00020192 if nid in AXES else 0x00020194,
@@ -200,8 +226,20 @@ class Master:
             found = {"tpdo": pdo_set(node.tpdo), "rpdo": pdo_set(node.rpdo)}
             if found != expected:
                 raise Fail(f"node {nid}: PDO mapping read back {found}, the DCF says {expected}")
-            for number, tpdo in node.tpdo.map.items():
-                tpdo.add_callback(lambda pdo, nid=nid, number=number: self.on_tpdo(nid, number, pdo))
+            for number, pdo in list(node.tpdo.map.items()) + ([(0, node.rpdo[1])] if nid in AXES else []):
+                layout, offset = [], 0
+                for v in pdo.map:
+                    st = v.od.STRUCT_TYPES[v.od.data_type]
+                    layout.append((v.index, v.subindex, offset, st))
+                    if number:  # a TPDO: where its objects' latest values are
+                        self.where.setdefault((nid, v.index, v.subindex), (pdo.cob_id, offset, st))
+                    offset += st.size
+                if number == 0:
+                    if sorted(index for index, _, _, _ in layout) != [0x6040, 0x607A]:
+                        raise Fail(f"node {nid}: RPDO1 maps {layout}, not the controlword and target position")
+                    self.rpdo_layout[nid] = (pdo.cob_id, layout)
+                elif number and pdo.enabled:
+                    self.net.subscribe(pdo.cob_id, lambda c, d, t, nid=nid, n=number: self.on_tpdo(nid, n, c, d, t))
         log(f"DCFs downloaded, PDO mappings read back as configured, SYNC period {period_us} us")
         self.net.sync.start(self.period_s)
         self.sync_running = True
@@ -211,7 +249,7 @@ class Master:
         a = self.args
         self.wait("TPDOs from every node", 3 * a.state_timeout_s,
                   lambda: all(self.tpdo_times[nid] for nid in DCFS))
-        t_start = time.time()
+        t_start = self.t_start = time.time()
         if any(self.state_is(nid, "fault") for nid in AXES):
             self.to_state(0x0080, "switch on disabled")  # fault reset
         for nid in AXES:
@@ -219,7 +257,7 @@ class Master:
                       lambda: self.state_is(nid, "switch on disabled"))
         self.to_state(0x0006, "ready to switch on")
         self.to_state(0x0007, "switched on")
-        start = {nid: self.feedback[(nid, 0x6064, 0)] for nid in AXES}
+        start = {nid: self.value(nid, 0x6064) for nid in AXES}
         for nid in AXES:
             self.command[nid] = (0x0007, start[nid])  # target = actual before enabling
         time.sleep(2 * self.period_s)
@@ -240,23 +278,24 @@ class Master:
                 time.sleep(self.period_s / 2)
             time.sleep(a.settle_s)
             for nid in AXES:
-                err_mm = (self.feedback[(nid, 0x6064, 0)] - self.command[nid][1]) / INC_PER_MM
+                if not self.state_is(nid, "operation enabled"):
+                    raise Fail(f"node {nid}: left 'operation enabled' (statusword 0x{self.status(nid):04X})")
+                err_mm = (self.value(nid, 0x6064) - self.command[nid][1]) / INC_PER_MM
                 errors.append(abs(err_mm))
                 if abs(err_mm) > 0.2:
                     raise Fail(f"node {nid}: position {err_mm:+.3f} mm off its target after settling")
-                if not self.state_is(nid, "operation enabled"):
-                    raise Fail(f"node {nid}: left 'operation enabled' (statusword 0x{self.status(nid):04X})")
 
         move(a.amplitude_mm, a.ramp_s)
         for ch, nid in ((1, 1), (2, 2)):
-            forces[nid] = self.feedback[(FORCES, 0x9130, ch)] * 0.1
-        pressures = [self.feedback.get((FORCES, 0x7130, s)) for s in range(3, 9)]
+            forces[nid] = self.value(FORCES, 0x9130, ch) * 0.1
+        pressures = [self.value(FORCES, 0x7130, s) for s in range(3, 9)]
         log(f"at +/-{a.amplitude_mm} mm: forces {forces[1]:+.1f} N, {forces[2]:+.1f} N; pressures {pressures} kPa")
         for nid in AXES:
-            if forces[nid] * sign[nid] < a.min_force_n:
+            # hisrig's sign: a load cell reads the unit pushing back (K' = -force / stroke > 0).
+            if -forces[nid] * sign[nid] < a.min_force_n:
                 raise Fail(f"node 3: force channel {nid} is {forces[nid]:+.1f} N with its axis at "
-                           f"{sign[nid] * a.amplitude_mm:+} mm: a positive stiffness gives at least "
-                           f"{a.min_force_n} N of that sign")
+                           f"{sign[nid] * a.amplitude_mm:+} mm: a positive stiffness pushes back, with "
+                           f"at least {a.min_force_n} N of the opposite sign")
         move(0.0, a.ramp_s)
         log(f"moved and back: largest position error after settling {max(errors):.4f} mm")
         t_end = time.time()
@@ -268,12 +307,14 @@ class Master:
         self.nmt(0x02, 4, "STOPPED")
         self.summary.update(self.rates(t_start, t_end), forces_n={str(k): v for k, v in forces.items()},
                             pressures_kpa=pressures, max_settled_error_mm=max(errors))
+        self.t_start = None
 
     def rates(self, t0, t1):
         """SYNC rate and, per node, the SYNC cycles of [t0, t1] without its TPDO1."""
         syncs = [t for t in self.sync_times if t0 <= t <= t1]
         cycles = list(zip(syncs, syncs[1:]))
-        out = {"syncs": len(syncs),
+        lags = sorted(self.sync_lags) or [0.0]
+        out = {"syncs": len(syncs), "master_lag_ms": {"p50": lags[len(lags) // 2] * 1e3, "max": lags[-1] * 1e3},
                "sync_hz_measured": (len(syncs) - 1) / (syncs[-1] - syncs[0]) if len(syncs) > 1 else 0.0,
                "tpdo1_received": {}, "tpdo1_missed_cycles": {}}
         for nid, times in self.tpdo_times.items():
@@ -282,7 +323,8 @@ class Master:
             out["tpdo1_received"][str(nid)] = len(inside)
             out["tpdo1_missed_cycles"][str(nid)] = missed
         log(f"{out['syncs']} SYNCs at {out['sync_hz_measured']:.1f} Hz; TPDO1 received "
-            f"{out['tpdo1_received']}, cycles without one {out['tpdo1_missed_cycles']} of {len(cycles)}")
+            f"{out['tpdo1_received']}, cycles without one {out['tpdo1_missed_cycles']} of {len(cycles)}; "
+            f"this process saw SYNCs {out['master_lag_ms']['p50']:.1f} ms late (p50), {out['master_lag_ms']['max']:.1f} ms (max)")
         return out
 
 

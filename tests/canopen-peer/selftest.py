@@ -9,6 +9,7 @@ import sys
 import threading
 import time
 
+sys.dont_write_bytecode = True  # noqa: E402 - no __pycache__ in the work tree
 import drive_emulator
 import master_peer
 

@@ -7,8 +7,10 @@
 //! actuator outside the envelope.
 //!
 //! Needs vcan: run through `tests/vcan-vm/run` (`./run-tests` does). The guest is
-//! 20-35x slower than the host: the loop runs at 250 Hz here and the supervision
-//! times are widened, except the one under test.
+//! 20-35x slower than the host and stalls for tens of milliseconds now and then:
+//! the loop runs at 100 Hz here, the supervision times are widened, and a run
+//! the guest stalled into a fault before the fault under test is repeated (at
+//! most twice), as the stall is a fault the safety layer must catch.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -49,11 +51,11 @@ fn hisrig_bin() -> PathBuf {
 /// Supervision wide enough for the guest's stalls, for both sides: the rig
 /// config of the sweep and the simulated rig's `[simdev]` (its RPDO watchdog) and
 /// `[canopen]` (its node ids).
-const GUEST: &str = "[rig]\nrate_hz = 250.0\n\
+const GUEST: &str = "[rig]\nrate_hz = 100.0\n\
      [safety]\nfeedback_timeout_s = 0.1\nstatus_timeout_s = 0.5\n\
      [simdev]\nwatchdog_s = 0.5\nheartbeat_timeout_s = 2.0\n\
      [canopen]\nmaster_heartbeat_timeout_ms = 2000\nnode_heartbeat_ms = 50\n\
-     node_heartbeat_timeout_ms = 1000\npdo_timeout_cycles = 50\nsdo_timeout_s = 3.0\n\
+     node_heartbeat_timeout_ms = 1000\npdo_timeout_cycles = 100\nsdo_timeout_s = 3.0\n\
      boot_timeout_s = 20.0\nstate_timeout_s = 2.0\n";
 
 /// A child process killed (SIGTERM, then waited for) when dropped.
@@ -133,6 +135,43 @@ fn finish(mut child: Child, timeout: Duration) -> (Option<i32>, String) {
     }
 }
 
+/// Whether a run's wake-up latency shows a stall of the guest beyond the
+/// widened feedback timeout (0.1 s).
+fn guest_stalled(text: &str) -> bool {
+    text.lines()
+        .find(|l| l.starts_with("wake-up latency"))
+        .and_then(|l| l.split("max ").nth(1))
+        .and_then(|m| m.split_whitespace().next())
+        .and_then(|us| us.parse::<f64>().ok())
+        .is_some_and(|us| us > 90_000.0)
+}
+
+/// Runs `hisrig sweep` to its end, repeating (at most twice) a run that the
+/// guest stalled into a fault; its output and run folder.
+fn sweep_to_end(
+    cfg: &Path,
+    device: &str,
+    dir: &Path,
+    name: &str,
+    args: &[&str],
+) -> (String, PathBuf) {
+    let mut text = String::new();
+    for attempt in 1..=3 {
+        let out = dir.join(format!("{name}{attempt}"));
+        let (code, t) = finish(sweep(cfg, device, &out, args), Duration::from_secs(900));
+        text = t;
+        if code == Some(0) {
+            return (text, out);
+        }
+        if code == Some(4) && guest_stalled(&text) {
+            eprintln!("attempt {attempt}: the guest stalled and the run faulted safely; repeating\n{text}");
+            continue;
+        }
+        panic!("{device}: exit {code:?}\n{text}");
+    }
+    panic!("{device}: three runs hit guest stalls; the last:\n{text}");
+}
+
 /// summary.csv as (motion freq cylinder) -> (K', K'').
 fn summary(out: &Path) -> Vec<(String, f64, f64)> {
     let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
@@ -180,24 +219,21 @@ fn max_abs_position_m(mcap: &Path) -> f64 {
 }
 
 #[test]
+#[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
 fn a_sweep_over_vcan_characterises_the_unit_as_the_in_process_run() {
     let _bus = bus();
     let dir = tempfile::tempdir().unwrap();
     let cfg = write(dir.path(), "rig.toml", GUEST);
-    let args = ["--motion", "both", "--freqs", "1,2", "--cycles", "3"];
+    let args = ["--motion", "both", "--freqs", "1,2", "--cycles", "4"];
     let _sim = simdev(&cfg);
-    let over_can = dir.path().join("canopen");
-    let (code, text) = finish(
-        sweep(&cfg, &format!("canopen:{}", iface()), &over_can, &args),
-        Duration::from_secs(600),
+    let (_, over_can) = sweep_to_end(
+        &cfg,
+        &format!("canopen:{}", iface()),
+        dir.path(),
+        "canopen",
+        &args,
     );
-    assert_eq!(code, Some(0), "{text}");
-    let in_process = dir.path().join("sim");
-    let (code, text) = finish(
-        sweep(&cfg, "sim", &in_process, &args),
-        Duration::from_secs(600),
-    );
-    assert_eq!(code, Some(0), "{text}");
+    let (_, in_process) = sweep_to_end(&cfg, "sim", dir.path(), "sim", &args);
     let (a, b) = (summary(&over_can), summary(&in_process));
     assert_eq!(a.len(), 8);
     for ((row, ks, kl), (row0, ks0, kl0)) in a.iter().zip(&b) {
@@ -221,71 +257,85 @@ fn fault_stops_the_run(node: u8, fault: &str, expected: &str) {
     let _bus = bus();
     let dir = tempfile::tempdir().unwrap();
     let cfg = write(dir.path(), "rig.toml", GUEST);
-    let _sim = simdev(&cfg);
-    let out = dir.path().join("run");
-    let run = sweep(
-        &cfg,
-        &format!("canopen:{}", iface()),
-        &out,
-        &["--motion", "roll", "--freqs", "1", "--cycles", "200"],
-    );
-    let mut inject = Command::new("python3")
-        .arg(repo().join("tests/canopen-faults/inject.py"))
-        .args([&iface(), &node.to_string(), fault])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("python3 with canopen (./run-tests installs it)");
-    // The injector waits for the rig to be enabled; a sweep that ends first
-    // (refused, failed start-up) is the failure to report.
-    let mut run = run;
-    loop {
-        if inject.try_wait().unwrap().is_some() {
-            break;
-        }
-        if run.try_wait().unwrap().is_some() {
+    for attempt in 1..=3 {
+        let _sim = simdev(&cfg);
+        let out = dir.path().join(format!("run{attempt}"));
+        let run = sweep(
+            &cfg,
+            &format!("canopen:{}", iface()),
+            &out,
+            &["--motion", "roll", "--freqs", "1", "--cycles", "200"],
+        );
+        let mut inject = Command::new("python3")
+            .arg(repo().join("tests/canopen-faults/inject.py"))
+            .args([&iface(), &node.to_string(), fault])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("python3 with canopen (./run-tests installs it)");
+        // The injector waits for the rig to be enabled; a sweep that ends first
+        // (refused, failed start-up, a guest stall) is reported instead.
+        let mut run = run;
+        let ended_first = loop {
+            if inject.try_wait().unwrap().is_some() {
+                break false;
+            }
+            if run.try_wait().unwrap().is_some() {
+                break true;
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        };
+        if ended_first {
             let _ = inject.kill();
             let _ = inject.wait();
             let (code, text) = finish(run, Duration::from_secs(1));
+            if code == Some(4) && guest_stalled(&text) && attempt < 3 {
+                eprintln!("attempt {attempt}: the guest stalled into a fault before the injection; repeating\n{text}");
+                continue;
+            }
             panic!("the sweep ended (exit {code:?}) before the fault was injected:\n{text}");
         }
-        std::thread::sleep(Duration::from_millis(100));
+        let inject = inject.wait_with_output().unwrap();
+        let said = String::from_utf8_lossy(&inject.stdout).into_owned();
+        assert!(
+            inject.status.success(),
+            "{said}{}",
+            String::from_utf8_lossy(&inject.stderr)
+        );
+        let (code, text) = finish(run, Duration::from_secs(300));
+        println!("{said}{text}");
+        assert_eq!(code, Some(4), "{text}");
+        let events = std::fs::read_to_string(out.join("events.csv")).unwrap();
+        assert!(events.contains(expected), "{expected}\n{events}");
+        let z = max_abs_position_m(&out.join("run.mcap"));
+        assert!(
+            z < 0.015,
+            "a measured position of {z} m is outside the 15 mm stroke"
+        );
+        return;
     }
-    let inject = inject.wait_with_output().unwrap();
-    let said = String::from_utf8_lossy(&inject.stdout).into_owned();
-    assert!(
-        inject.status.success(),
-        "{said}{}",
-        String::from_utf8_lossy(&inject.stderr)
-    );
-    let (code, text) = finish(run, Duration::from_secs(300));
-    println!("{said}{text}");
-    assert_eq!(code, Some(4), "{text}");
-    let events = std::fs::read_to_string(out.join("events.csv")).unwrap();
-    assert!(events.contains(expected), "{expected}\n{events}");
-    let z = max_abs_position_m(&out.join("run.mcap"));
-    assert!(
-        z < 0.015,
-        "a measured position of {z} m is outside the 15 mm stroke"
-    );
 }
 
 #[test]
+#[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
 fn a_node_whose_heartbeat_stops_faults_the_run() {
     fault_stops_the_run(2, "heartbeat-stop", "right axis (node 2): heartbeat lost");
 }
 
 #[test]
+#[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
 fn an_emcy_faults_the_run_with_its_code_and_meaning() {
     fault_stops_the_run(1, "emcy", "left axis (node 1): emergency 0x5000");
 }
 
 #[test]
+#[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
 fn a_node_whose_tpdos_stop_faults_the_run() {
     fault_stops_the_run(3, "tpdo-stop", "forces (node 3): process data");
 }
 
 #[test]
+#[ignore = "needs vcan0: run through tests/vcan-vm/run (./run-tests does)"]
 fn a_node_dropping_to_pre_operational_faults_the_run() {
     fault_stops_the_run(
         2,

@@ -343,6 +343,13 @@ fn load_od(
     set_default(&mut od, 0x2100, 1, &ppm.to_le_bytes());
     set_default(&mut od, 0x2100, 2, &us.to_le_bytes());
     set_default(&mut od, 0x2100, 5, &[cfg.silence as u8]);
+    // The software position limits are the simulated rig's travel limits, as
+    // `[simdev] travel_limit_m` sets them for the hisrig protocol's device.
+    if od.get(0x607D, 1).is_some() {
+        let limit = (cfg.travel_limit_m * INCREMENTS_PER_M).round() as i32;
+        set_default(&mut od, 0x607D, 1, &(-limit).to_le_bytes());
+        set_default(&mut od, 0x607D, 2, &limit.to_le_bytes());
+    }
     Ok(od)
 }
 

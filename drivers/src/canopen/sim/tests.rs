@@ -750,20 +750,20 @@ fn a_target_beyond_the_software_limits_faults_with_emcy_ff01_until_reset() {
     let mut b = Bus::new();
     b.enable_both();
     let k = b.mark();
-    b.hold(2, [200_000, 0]);
+    b.hold(2, [600_000, 0]);
     let e = emcys_of(&b.since(k), left());
     assert_eq!(codes(&e), vec![emcy_code::TRAVEL_LIMIT]);
     assert_eq!(e[0].register, 0x81, "generic + manufacturer");
     assert_eq!(b.rig.axis_state(Actuator::Left), State::Fault);
-    assert!(b.rig.plant().target_m(Actuator::Left) <= 0.015 + 1e-12);
+    assert!(b.rig.plant().target_m(Actuator::Left) <= 0.05 + 1e-12);
     let status = b.od(left()).u16(0x6041, 0).unwrap();
     assert_ne!(status & sw::INTERNAL_LIMIT, 0);
 
     // A fault reset with the target still beyond: refused.
     let actual = b.actual_inc(Actuator::Left);
-    b.cycle(&[(left(), 0x00, 200_000)]);
-    b.cycle(&[(left(), 0x80, 200_000)]);
-    b.cycle(&[(left(), 0x80, 200_000)]);
+    b.cycle(&[(left(), 0x00, 600_000)]);
+    b.cycle(&[(left(), 0x80, 600_000)]);
+    b.cycle(&[(left(), 0x80, 600_000)]);
     assert_eq!(b.rig.axis_state(Actuator::Left), State::Fault);
     // With the target back at the actual position: reset, EMCY 0x0000.
     let k = b.mark();
