@@ -13,7 +13,7 @@ use crate::protocol::e2e::CounterSender;
 use crate::protocol::{
     catalog::MESSAGES, Actuator, CommandCode, Message, Receiver, RxError, RxStats, Status,
 };
-use crate::transport::{BusEvent, Transport};
+use crate::transport::{BusEvent, LinkAccounting, Transport};
 
 /// Controller heartbeats per second (the device's heartbeat timeout is 0.1 s).
 pub const HEARTBEAT_HZ: f64 = 50.0;

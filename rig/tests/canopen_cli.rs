@@ -389,3 +389,88 @@ fn the_help_says_what_each_command_is_for() {
         "{help}"
     );
 }
+
+#[test]
+fn the_command_line_parses_the_documented_forms() {
+    use hisrig::cli::Cli;
+    let ok = |args: &[&str]| {
+        let mut all = vec!["hisrig".to_string(), "canopen".to_string()];
+        all.extend(args.iter().map(|a| a.to_string()));
+        Cli::try_parse_from_args(all)
+    };
+    for args in [
+        &["scan", "--can", "can0"][..],
+        &[
+            "scan",
+            "--can",
+            "can0",
+            "--nodes",
+            "1-3",
+            "--node-timeout-s",
+            "0.1",
+        ],
+        &[
+            "sdo-read", "--can", "can0", "--node", "1", "--index", "0x6041",
+        ],
+        &[
+            "sdo-read", "--can", "can0", "--node", "1", "--index", "0x607D", "--sub", "1",
+            "--type", "i32",
+        ],
+        &[
+            "sdo-write",
+            "--can",
+            "can0",
+            "--node",
+            "1",
+            "--index",
+            "0x607D",
+            "--sub",
+            "1",
+            "--type",
+            "i32",
+            "--value",
+            "-5",
+        ],
+        &[
+            "nmt",
+            "--can",
+            "can0",
+            "--node",
+            "all",
+            "reset-communication",
+        ],
+        &[
+            "nmt",
+            "--can",
+            "can0",
+            "--node",
+            "2",
+            "pre-operational",
+            "--timeout-s",
+            "2",
+        ],
+    ] {
+        assert!(ok(args).is_ok(), "{args:?}: {}", ok(args).unwrap_err());
+    }
+    for args in [
+        &["scan"][..],
+        &[
+            "sdo-read", "--can", "can0", "--node", "0", "--index", "0x6041",
+        ],
+        &[
+            "sdo-write",
+            "--can",
+            "can0",
+            "--node",
+            "1",
+            "--index",
+            "0x6041",
+            "--type",
+            "u16",
+        ],
+        &["nmt", "--can", "can0", "--node", "1", "boot"],
+    ] {
+        let e = ok(args).unwrap_err();
+        assert_eq!(e.exit_code(), 2, "{args:?}");
+    }
+}

@@ -224,7 +224,7 @@ fn a_sweep_over_vcan_characterises_the_unit_as_the_in_process_run() {
     let _bus = bus();
     let dir = tempfile::tempdir().unwrap();
     let cfg = write(dir.path(), "rig.toml", GUEST);
-    let args = ["--motion", "both", "--freqs", "1,2", "--cycles", "4"];
+    let args = ["--motion", "both", "--freqs", "1,2", "--cycles", "8"];
     let _sim = simdev(&cfg);
     let (_, over_can) = sweep_to_end(
         &cfg,

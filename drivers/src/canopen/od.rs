@@ -13,7 +13,6 @@ use std::fmt;
 
 use thiserror::Error;
 
-use crate::canopen::pdo::as_i64;
 use crate::canopen::sdo::{AbortCode, ObjectAccess};
 
 /// A CiA 301 basic data type (the DataType codes of CiA 301 table 44 that an
@@ -784,7 +783,7 @@ impl ObjectDictionary {
     }
 
     /// The value of a fixed-size entry as a raw little-endian number
-    /// (zero-extended; see [`crate::canopen::pdo::as_i64`] for signed types),
+    /// (zero-extended; see [`as_i64`] for signed types),
     /// regardless of access: what a TPDO carries.
     pub fn read_raw(&self, index: u16, sub: u8) -> Result<u64, OdError> {
         let e = self.entry(index, sub)?;
@@ -860,6 +859,16 @@ impl ObjectAccess for ObjectDictionary {
         check_value(e, data)?;
         store(&mut e.value, data);
         Ok(())
+    }
+}
+
+/// Sign-extends the low `bits` of `raw` (an unpacked INTEGER8/16/32/64).
+pub const fn as_i64(raw: u64, bits: u8) -> i64 {
+    if bits == 0 || bits >= 64 {
+        raw as i64
+    } else {
+        let shift = 64 - bits as u32;
+        ((raw << shift) as i64) >> shift
     }
 }
 

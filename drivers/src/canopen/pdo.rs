@@ -5,6 +5,9 @@
 
 use thiserror::Error;
 
+/// Sign extension of unpacked values (defined with the data types).
+pub use crate::canopen::od::as_i64;
+
 use crate::canopen::od::{ObjectDictionary, OdError};
 
 /// Bit 31 of a PDO COB-ID: the PDO does not exist (is invalid).
@@ -325,16 +328,6 @@ impl PdoMapping {
             }
         }
         Ok(m)
-    }
-}
-
-/// Sign-extends the low `bits` of `raw` (an unpacked INTEGER8/16/32/64).
-pub const fn as_i64(raw: u64, bits: u8) -> i64 {
-    if bits == 0 || bits >= 64 {
-        raw as i64
-    } else {
-        let shift = 64 - bits as u32;
-        ((raw << shift) as i64) >> shift
     }
 }
 

@@ -2,12 +2,15 @@
 //! implementations (SocketCAN for real adapters and vcan, an in-memory pair for
 //! in-process use), so the same controller and device code runs on both.
 
+mod accounting;
 pub mod memory;
 pub mod socketcan;
 
 use std::time::{Duration, SystemTime};
 
 use crate::protocol::Frame;
+
+pub use accounting::LinkAccounting;
 
 /// A frame as received, with its receive timestamp.
 #[derive(Debug, Clone, Copy, PartialEq)]

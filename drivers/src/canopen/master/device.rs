@@ -19,7 +19,7 @@ use crate::device::{
     Measurements, NodeAlarm, NodeCondition, Outputs, Stamped,
 };
 use crate::protocol::Frame;
-use crate::transport::{BusEvent, Transport};
+use crate::transport::{BusEvent, LinkAccounting, Transport};
 
 use super::config::CanopenConfig;
 use super::layout::{AxisLayout, Layout, TxField};
@@ -392,18 +392,16 @@ impl<T: Transport> CanopenDevice<T> {
                     .map(|f| f as f64 * self.force_per_mille_n[i])
             };
             m.feedback[i] = match (stale[i], a.position_inc) {
-                (false, Some(p)) if self.nodes[i].tpdo_sync[0] > 0 || self.syncs == 0 => {
-                    Some(Stamped {
-                        value: ActuatorFeedback {
-                            position_m: Some(p as f64 / self.increments_per_m[i]),
-                            force_n,
-                        },
-                        received_s: now_s,
-                        timestamp: SystemTime::UNIX_EPOCH
-                            + std::time::Duration::from_secs_f64(self.bus_now_s.max(0.0)),
-                        sampled_s: self.last_sync_s,
-                    })
-                }
+                (false, Some(p)) => Some(Stamped {
+                    value: ActuatorFeedback {
+                        position_m: Some(p as f64 / self.increments_per_m[i]),
+                        force_n,
+                    },
+                    received_s: now_s,
+                    timestamp: SystemTime::UNIX_EPOCH
+                        + std::time::Duration::from_secs_f64(self.bus_now_s.max(0.0)),
+                    sampled_s: self.last_sync_s,
+                }),
                 _ => None,
             };
         }

@@ -7,7 +7,7 @@
 //! lock the actuator where it is (`Motion::Locked`), and the disabled states
 //! hold it where it actually is (`Motion::Hold`). Nothing ramps on its own.
 
-use super::node::{emcy_code, errors, Comm, TIME_TOL_S};
+use super::comm::{emcy_code, errors, Comm, TIME_TOL_S};
 use super::INCREMENTS_PER_M;
 use crate::canopen::cia402::{Command, DriveStateMachine, ExtraBits, QuickStopOptionCode, State};
 use crate::canopen::emcy::error_register;

@@ -8,6 +8,7 @@
 
 mod access;
 mod axis;
+mod comm;
 mod forces;
 mod node;
 mod queue;
@@ -18,8 +19,9 @@ mod tests;
 use hisrig_model::his::HisParams;
 
 use self::axis::AxisApp;
+use self::comm::TIME_TOL_S;
 use self::forces::ForceApp;
-use self::node::{App, Node, TIME_TOL_S};
+use self::node::{App, Node};
 use self::queue::FrameRing;
 use crate::canopen::cia402::State;
 use crate::canopen::eds::{self, EdsError};
@@ -33,7 +35,7 @@ use crate::protocol::{Actuator, Frame};
 use crate::simdev::{ConfigError, Plant, SimBusDevice, SimDeviceConfig};
 
 pub use self::axis::FOLLOWING_ERROR_TIME_S;
-pub use self::node::{emcy_code, NodeStats};
+pub use self::comm::{emcy_code, NodeStats};
 
 /// Position scaling of the simulated axes: increments per metre (0.1 um).
 pub const INCREMENTS_PER_M: f64 = 1e7;
