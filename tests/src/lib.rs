@@ -3,3 +3,4 @@
 
 pub mod his_harness;
 pub mod his_reference;
+pub mod vcan;

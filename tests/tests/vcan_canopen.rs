@@ -12,21 +12,10 @@
 //! slower, so the Python peers run SYNC at 50-100 Hz, the checks are on
 //! behaviour, and the rates and missed TPDOs are printed, never asserted.
 
+use hisrig_tests::vcan::{bus, hisrig_bin, iface};
 use std::path::PathBuf;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-/// Every test here puts its own nodes on the one interface (node ids 1, 2, 3);
-/// two at once would answer each other's masters, so they take turns.
-static BUS: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn bus() -> std::sync::MutexGuard<'static, ()> {
-    BUS.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn iface() -> String {
-    std::env::var("HISRIG_VCAN").unwrap_or_else(|_| "vcan0".into())
-}
 
 /// A script of tests/canopen-peer/.
 fn peer(script: &str) -> PathBuf {
@@ -43,22 +32,6 @@ fn python(script: &str, args: &[&str]) -> Command {
         .env("PYTHONDONTWRITEBYTECODE", "1")
         .stdin(Stdio::null());
     cmd
-}
-
-/// The `hisrig` binary: `HISRIG_BIN`, or beside this test's target directory.
-fn hisrig_bin() -> PathBuf {
-    if let Ok(p) = std::env::var("HISRIG_BIN") {
-        return PathBuf::from(p);
-    }
-    let exe = std::env::current_exe().expect("test executable path");
-    let bin = exe
-        .parent()
-        .and_then(|d| d.parent())
-        .map(|d| d.join("hisrig"));
-    match bin {
-        Some(b) if b.exists() => b,
-        _ => panic!("hisrig binary not found next to {}: build it first (cargo build -p hisrig) or set HISRIG_BIN", exe.display()),
-    }
 }
 
 fn temp_path(name: &str) -> PathBuf {

@@ -12,40 +12,13 @@
 //! the guest stalled into a fault before the fault under test is repeated (at
 //! most twice), as the stall is a fault the safety layer must catch.
 
+use hisrig_tests::vcan::{bus, hisrig_bin, iface};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// Every test here runs its own simulated rig on the one interface: they take
-/// turns.
-static BUS: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn bus() -> std::sync::MutexGuard<'static, ()> {
-    BUS.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn iface() -> String {
-    std::env::var("HISRIG_VCAN").unwrap_or_else(|_| "vcan0".into())
-}
-
 fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-/// The `hisrig` binary: `HISRIG_BIN`, or beside this test's target directory.
-fn hisrig_bin() -> PathBuf {
-    if let Ok(p) = std::env::var("HISRIG_BIN") {
-        return PathBuf::from(p);
-    }
-    let exe = std::env::current_exe().expect("test executable path");
-    let bin = exe
-        .parent()
-        .and_then(|d| d.parent())
-        .map(|d| d.join("hisrig"));
-    match bin {
-        Some(b) if b.exists() => b,
-        _ => panic!("hisrig binary not found next to {}: build it first (cargo build -p hisrig) or set HISRIG_BIN", exe.display()),
-    }
 }
 
 /// Supervision wide enough for the guest's stalls, for both sides: the rig

@@ -8,6 +8,7 @@
 //! 20-35x slower and stalls now and then, so the checks are on behaviour, with
 //! generous time limits, never on per-cycle timing.
 
+use hisrig_tests::vcan::{bus, hisrig_bin, iface};
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
@@ -26,35 +27,6 @@ use hisrig_model::Strokes;
 /// Device watchdogs wide enough for the guest's stalls, for tests of behaviour
 /// other than the watchdogs themselves (those run with the defaults).
 const WIDE_WATCHDOGS: &str = "[simdev]\nwatchdog_s = 0.5\nheartbeat_timeout_s = 2.0\n";
-
-/// Every test here talks to its own `hisrig simdev` on the one interface; two at
-/// once would answer each other's controllers, so they take turns.
-static BUS: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn bus() -> std::sync::MutexGuard<'static, ()> {
-    BUS.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn iface() -> String {
-    std::env::var("HISRIG_VCAN").unwrap_or_else(|_| "vcan0".into())
-}
-
-/// The `hisrig` binary: `HISRIG_BIN`, or beside this test's target directory.
-fn hisrig_bin() -> PathBuf {
-    if let Ok(p) = std::env::var("HISRIG_BIN") {
-        return PathBuf::from(p);
-    }
-    let exe = std::env::current_exe().expect("test executable path");
-    // target/<profile>/deps/<test> -> target/<profile>/hisrig
-    let bin = exe
-        .parent()
-        .and_then(|d| d.parent())
-        .map(|d| d.join("hisrig"));
-    match bin {
-        Some(b) if b.exists() => b,
-        _ => panic!("hisrig binary not found next to {}: build it first (cargo build -p hisrig) or set HISRIG_BIN", exe.display()),
-    }
-}
 
 /// `hisrig simdev` on the test interface, stopped (SIGTERM) when dropped.
 struct Simdev {
