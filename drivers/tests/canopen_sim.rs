@@ -135,3 +135,29 @@ fn the_masters_start_up_and_device_enable_the_rig_and_follow_a_setpoint() {
         assert!((p - 0.001).abs() < 1e-4, "actuator at {p} m");
     }
 }
+
+/// A node's first heartbeat after start-up may come a whole period later than
+/// the master's first cycle: until the heartbeat time-out has passed, no
+/// heartbeat yet is not a lost node (it was, for any period longer than the
+/// first cycles, once: `node_heartbeat_ms = 50`).
+#[test]
+fn a_slow_heartbeat_is_not_lost_before_its_first_period() {
+    let (mut bus, port) = memory::pair(4096);
+    let running = RunningDevice::spawn(rig(), port).unwrap();
+    let cfg = CanopenConfig {
+        node_heartbeat_ms: 500,
+        node_heartbeat_timeout_ms: 2000,
+        ..CanopenConfig::default()
+    };
+    let commissioned = start_up(&mut bus, &cfg, 0.001, &mut |_| {}).expect("start-up");
+    let mut dev = CanopenDevice::new(bus, &cfg, commissioned, 0.001);
+    let mut t = clock::now_s();
+    for _ in 0..5 {
+        t += 0.001;
+        clock::sleep_until(t);
+        let m = dev.read(clock::now_s());
+        assert!(m.node_alarms.is_empty(), "{:?}", m.node_alarms);
+    }
+    let (_, report) = running.stop();
+    report.unwrap();
+}

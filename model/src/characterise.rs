@@ -302,7 +302,14 @@ mod tests {
             prop_assert!((r.k_storage_n_per_m - k).abs() < 2e-3 * scale);
             prop_assert!((r.k_loss_n_per_m - c * w).abs() < 2e-3 * scale);
             let e = std::f64::consts::PI * c * w * a * a;
-            prop_assert!((r.energy_per_cycle_j - e).abs() < 2e-3 * scale * a * a * 3.2);
+            // The loop area is summed over the samples (trapezoids): for n samples a
+            // cycle, an ellipse's inscribed polygon is short of it by about
+            // (2 pi / n)^2 / 6 (0.23 % at 54 samples a cycle).
+            let polygon_deficit = (TAU * f / rate).powi(2) / 6.0;
+            prop_assert!(
+                (r.energy_per_cycle_j - e).abs()
+                    < 2e-3 * scale * a * a * 3.2 + e * polygon_deficit
+            );
         }
     }
 }

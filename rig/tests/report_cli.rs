@@ -21,6 +21,33 @@ fn run() -> &'static (PathBuf, String) {
     })
 }
 
+/// The same sweep on the synthetic clock (`--synthetic-clock`): the figures do not
+/// depend on how loaded the machine is.
+fn synthetic_run() -> &'static PathBuf {
+    static RUN: OnceLock<PathBuf> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let out = tempfile::tempdir().unwrap().keep().join("run");
+        let o = hisrig(&[
+            "sweep",
+            "--synthetic-clock",
+            "--freqs",
+            "1,4",
+            "--cycles",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success(),
+            "{stdout}\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(stdout.contains("synthetic clock"), "{stdout}");
+        out
+    })
+}
+
 fn read_summary(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let mut r = csv::Reader::from_path(path).unwrap();
     let header = r.headers().unwrap().iter().map(str::to_string).collect();
@@ -61,10 +88,11 @@ fn the_sweep_writes_its_report_into_the_run_folder() {
 /// simulated unit runs the same HIS model, and the cell is a first-order low-pass,
 /// so K*_measured = K*_model / (1 + j f / f_c). This checks the whole chain (signs,
 /// the pairing of positions and forces in time, the analysis windows), with the
-/// lag computed here from the cell's bandwidth, not taken from the report.
+/// lag computed here from the cell's bandwidth, not taken from the report. On the
+/// synthetic clock, so the record is the same on any machine however loaded.
 #[test]
 fn measured_stiffness_is_the_model_seen_through_the_load_cell() {
-    let (out, _) = run();
+    let out = synthetic_run();
     let (header, rows) = read_summary(&out.join("summary.csv"));
     assert_eq!(
         header,
@@ -102,13 +130,19 @@ fn measured_stiffness_is_the_model_seen_through_the_load_cell() {
         let cell_gain = 1.0 / (1.0 + (f / fc).powi(2)).sqrt();
         let cell_lag_deg = (f / fc).atan().to_degrees();
         let rel = (mag(measured) / (mag(model) * cell_gain) - 1.0).abs();
-        assert!(rel < 0.03, "|K*| off by {:.1} %: {row:?}", rel * 100.0);
         let angle = |k: (f64, f64)| k.1.atan2(k.0).to_degrees();
         let d = angle(measured) - (angle(model) - cell_lag_deg);
-        // 1 deg is 0.7 ms at 4 Hz: the feedback time stamps jitter by about that
-        // on a loaded two-core machine (0.70 deg seen at 4 Hz heave under a parallel
-        // build); a wrong model or a missing load-cell lag is several degrees.
-        assert!(d.abs() < 1.0, "loss angle off by {d:.2} deg: {row:?}");
+        eprintln!(
+            "{} {f} Hz {}: |K*| off by {:.2} %, loss angle by {d:.2} deg",
+            row[0],
+            row[2],
+            rel * 100.0
+        );
+        // Seen: at most 0.16 % and 0.35 deg (0.24 ms at 4 Hz, a quarter of a loop
+        // period: how positions and forces pair within a cycle). A wrong model or
+        // a missing load-cell lag is several per cent and degrees.
+        assert!(rel < 0.01, "|K*| off by {:.2} %: {row:?}", rel * 100.0);
+        assert!(d.abs() < 0.5, "loss angle off by {d:.2} deg: {row:?}");
     }
 }
 

@@ -95,3 +95,36 @@ fn a_sweep_the_envelope_cannot_follow_is_refused_before_anything_moves() {
     assert!(err.contains("--device = usb0: must be \"sim\""), "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn the_synthetic_clock_is_refused_for_a_device_that_runs_in_real_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let o = hisrig(&[
+        "sweep",
+        "--synthetic-clock",
+        "--device",
+        "can:vcan0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("rig.device = \"sim\""), "{err}");
+    assert!(err.contains("hisrig-can:vcan0"), "{err}");
+    assert!(!out.exists());
+    let cfg = dir.path().join("rig.toml");
+    std::fs::write(&cfg, "[hpu]\nenabled = true\nport = \"/dev/ttyUSB0\"\n").unwrap();
+    let o = hisrig(&[
+        "sweep",
+        "--synthetic-clock",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("hpu.enabled = true"), "{err}");
+    assert!(!out.exists());
+}

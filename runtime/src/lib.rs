@@ -11,6 +11,8 @@
 //! - [`session`]: owns device, supervisor, recorder and HPU and runs a program.
 //! - [`lockstep`]: the rig task and the simulated device stepped together on a
 //!   synthetic clock (no threads, no sleeping), for deterministic tests.
+//! - [`synthetic`]: a whole recorded run on that synthetic clock, as fast as
+//!   the CPU goes (`hisrig sweep --synthetic-clock`).
 //!
 //! No command-line parsing here: the `hisrig` binary (`rig/`) does that.
 
@@ -21,6 +23,7 @@ pub mod lockstep;
 pub mod record;
 pub mod rt;
 pub mod session;
+pub mod synthetic;
 pub mod task;
 
 pub use error::RuntimeError;

@@ -247,6 +247,16 @@ impl<P: TestProgram> Lockstep<P> {
             .store(true, std::sync::atomic::Ordering::Relaxed);
     }
 
+    /// Cycles stepped and overruns counted so far.
+    pub fn cycles(&self) -> (u64, u64) {
+        (self.timing.cycle, self.timing.overruns)
+    }
+
+    /// The program, once the run is over.
+    pub fn into_program(self) -> P {
+        self.task.into_parts().1
+    }
+
     /// The texts of the events of `kind` (`fault`, `warning`, ...), in order.
     pub fn event_texts(&self, kind: crate::record::EventKind) -> Vec<String> {
         self.events

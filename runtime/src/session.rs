@@ -62,6 +62,8 @@ pub struct Finished<P> {
     pub program: P,
     /// With an HPU: its poller's last word (`None` inside: no status ever).
     pub hpu: Option<Option<HpuSnapshot>>,
+    /// Run on the synthetic clock ([`crate::synthetic`]): no timing measured.
+    pub synthetic_clock: bool,
 }
 
 impl<X: ProgramTopics> Session<X> {
@@ -187,12 +189,7 @@ impl<X: ProgramTopics> Session<X> {
                 eprintln!("{w}");
             }
         }
-        let bar = ProgressBar::new((duration_s * 1000.0) as u64);
-        bar.set_style(
-            ProgressStyle::with_template("{msg:<28} [{bar:40}] {percent:>3}%  eta {eta}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar())
-                .progress_chars("=> "),
-        );
+        let bar = progress_bar(duration_s);
         while !loop_thread.is_finished() {
             std::thread::sleep(Duration::from_millis(100));
             bar.set_message(status(&shared));
@@ -222,13 +219,14 @@ impl<X: ProgramTopics> Session<X> {
             dropped,
             program,
             hpu: hpu_last,
+            synthetic_clock: false,
         })
     }
 }
 
 /// Writes `config.toml` into the run folder `out` and starts the recorder on
 /// `out/run.mcap` with the run's metadata.
-fn start_recorder<X: ProgramTopics>(
+pub(crate) fn start_recorder<X: ProgramTopics>(
     cfg: &RigConfig,
     out: &Path,
     opts: &SessionOptions,
@@ -257,4 +255,15 @@ fn start_recorder<X: ProgramTopics>(
         rec_cfg = rec_cfg.with_hpu();
     }
     Ok(record::start(rec_cfg)?)
+}
+
+/// The progress bar of a run over `duration_s` of program time (positions in ms).
+pub(crate) fn progress_bar(duration_s: f64) -> ProgressBar {
+    let bar = ProgressBar::new((duration_s * 1000.0) as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:<28} [{bar:40}] {percent:>3}%  eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar
 }

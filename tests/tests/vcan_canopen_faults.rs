@@ -1,6 +1,7 @@
 //! The CANopen rig over a real vcan interface: `hisrig sweep --device
 //! canopen:vcan0` against `hisrig simdev --protocol canopen` as a separate
-//! process gives the characterisation of the in-process run, and each fault a
+//! process gives the characterisation of the in-process run (on the synthetic
+//! clock, `--synthetic-clock`) within 2 % of |K*|, and each fault a
 //! node can have mid-run (heartbeat stops, EMCY, TPDOs stop, a drop to
 //! PRE-OPERATIONAL, injected by the Python `canopen` package as another tool on
 //! the bus would) ends the run with exit 4, the cause named with its node, and no
@@ -206,15 +207,17 @@ fn a_sweep_over_vcan_completes_and_is_measured_against_the_in_process_run() {
         "canopen",
         &args,
     );
-    let (_, in_process) = sweep_to_end(&cfg, "sim", dir.path(), "sim", &args);
+    // The in-process reference on the synthetic clock: the same program, rig task
+    // and simulated device, stepped in lockstep, so the guest's stalls cannot
+    // move it. (Run in real time in this guest it scattered by 4 % in heave's
+    // K'' from run to run, while the run over vcan repeated within 0.5 %.)
+    let mut sim_args = args.to_vec();
+    sim_args.push("--synthetic-clock");
+    let (_, in_process) = sweep_to_end(&cfg, "sim", dir.path(), "sim", &sim_args);
     let (a, b) = (summary(&over_can), summary(&in_process));
     assert_eq!(a.len(), 8);
-    // Measured and printed against the bar (2 % of the row's |K*|; heave's
-    // K' is near zero). In this guest heave's K'' over vcan repeats within 0.5 %
-    // from run to run, but the in-process reference scatters by 4 % (loop and
-    // simulated device in one process on the emulated CPUs); on the host the two
-    // agree within 0.2 % (rig/tests/canopen_rig.rs). Until the reference is stable
-    // here, the assertion only catches a broken path.
+    // The bar: 2 % of the row's |K*| (heave's K' is near zero, so a bar on K'
+    // alone would be on noise).
     let mut worst = (0.0f64, 0.0f64);
     for ((row, ks, kl), (row0, ks0, kl0)) in a.iter().zip(&b) {
         assert_eq!(row, row0);
@@ -226,15 +229,15 @@ fn a_sweep_over_vcan_completes_and_is_measured_against_the_in_process_run() {
             dkl * 100.0
         );
         worst = (worst.0.max(dks.abs()), worst.1.max(dkl.abs()));
-        assert!(
-            dks.abs() < 0.1 && dkl.abs() < 0.1,
-            "{row}: the CANopen path is broken"
-        );
     }
     println!(
         "worst difference over vcan: K' {:.2} %, K'' {:.2} % of |K*| (bar: 2 %)",
         worst.0 * 100.0,
         worst.1 * 100.0
+    );
+    assert!(
+        worst.0 < 0.02 && worst.1 < 0.02,
+        "over vcan the characterisation is not the in-process run's within 2 %"
     );
 }
 

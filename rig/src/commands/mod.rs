@@ -46,15 +46,22 @@ pub fn print_run<P>(rate_hz: f64, f: &Finished<P>) {
         "run: {:?} after {} cycles at {rate_hz} Hz",
         f.outcome, f.report.cycles
     );
-    println!(
-        "loop: SCHED_FIFO {}, memory locked {}, CPU {}",
-        f.setup.fifo,
-        f.setup.memory_locked,
-        f.setup.pinned_cpu.map_or("-".into(), |c| c.to_string())
-    );
-    println!("wake-up latency: {}", f.report.wake_latency);
-    println!("compute time:    {}", f.report.compute);
-    println!("overruns: {}", f.report.overruns);
+    if f.synthetic_clock {
+        println!(
+            "loop: synthetic clock, stepped in lockstep with the simulated device \
+             (no real-time timing measured)"
+        );
+    } else {
+        println!(
+            "loop: SCHED_FIFO {}, memory locked {}, CPU {}",
+            f.setup.fifo,
+            f.setup.memory_locked,
+            f.setup.pinned_cpu.map_or("-".into(), |c| c.to_string())
+        );
+        println!("wake-up latency: {}", f.report.wake_latency);
+        println!("compute time:    {}", f.report.compute);
+        println!("overruns: {}", f.report.overruns);
+    }
     println!(
         "recorded {} samples and {} events to {} ({} dropped)",
         f.record.samples_written,

@@ -10,6 +10,7 @@ use hisrig_drivers::hpu::HpuSnapshot;
 use hisrig_runtime::config::RigConfig;
 use hisrig_runtime::record::topics;
 use hisrig_runtime::session::{Session, SessionOptions};
+use hisrig_runtime::synthetic;
 use hisrig_runtime::task::Shared;
 
 use crate::exit::{self, CommandError};
@@ -56,6 +57,13 @@ pub struct Args {
     /// Run folder to create (must not exist or be empty) [default: runs/sweep-<time>].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Step the loop and the built-in simulated device together on a synthetic
+    /// clock, as fast as the CPU goes, instead of in real time: the same program,
+    /// safety layer, recording and report, with results that do not depend on how
+    /// loaded the machine is. For checking a test plan or the analysis; no timing
+    /// is measured. Only with the device `sim` and no HPU.
+    #[arg(long)]
+    pub synthetic_clock: bool,
 }
 
 /// The effective config: the file (or defaults) with the command line on top.
@@ -116,12 +124,16 @@ pub fn command(args: &Args) -> Result<(), CommandError> {
         .unwrap_or_else(|| run_dir::default_path("sweep"));
     run_dir::check_usable(&out).map_err(|e| CommandError::Usage(e.to_string()))?;
     let rate_hz = cfg.rig.rate_hz;
-    let session = Session::<()>::open(&cfg, &out, SessionOptions::default())?;
-    let mcap_path = session.mcap_path().to_path_buf();
+    let mcap_path = out.join("run.mcap");
     let duration_s = program.duration_s();
     let program = SweepProgram::new(program, rate_hz);
     let display = program.display();
-    let hpu = session.hpu_shared();
+    let session = if args.synthetic_clock {
+        None
+    } else {
+        Some(Session::<()>::open(&cfg, &out, SessionOptions::default())?)
+    };
+    let hpu = session.as_ref().and_then(Session::hpu_shared);
     let status = move |shared: &Shared| {
         let motion = topics::motion_name(display.motion.load(Ordering::Relaxed));
         let freq = f64::from_bits(display.freq_bits.load(Ordering::Relaxed));
@@ -138,7 +150,17 @@ pub fn command(args: &Args) -> Result<(), CommandError> {
             topics::run_state_name(state)
         )
     };
-    let finished = session.run(program, duration_s, &status)?;
+    let finished = match session {
+        Some(session) => session.run(program, duration_s, &status)?,
+        None => synthetic::run(
+            &cfg,
+            &out,
+            SessionOptions::default(),
+            program,
+            duration_s,
+            &status,
+        )?,
+    };
     if let Some(h) = &finished.hpu {
         print_hpu(&cfg, h.as_ref());
     }

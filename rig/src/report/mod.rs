@@ -13,6 +13,7 @@ use hisrig_model::his::HisParams;
 use hisrig_runtime::config::RigConfig;
 pub use hisrig_runtime::record::log::RunLog;
 use hisrig_runtime::record::EventKind;
+use hisrig_runtime::synthetic;
 
 use crate::programs::sweep::Program;
 pub use analysis::Characterisation;
@@ -81,6 +82,14 @@ pub fn analyse_log(mcap: &Path, log: RunLog) -> anyhow::Result<Report> {
         notes.push(format!(
             "the recording is cut short or damaged; read up to: {d}"
         ));
+    }
+    if log.meta(synthetic::CLOCK_RECORD, "kind") == Some("synthetic") {
+        notes.push(
+            "recorded on the synthetic clock (`hisrig sweep --synthetic-clock`): the loop and \
+             the simulated device were stepped in lockstep, so its loop timing is not a \
+             real-time measurement"
+                .into(),
+        );
     }
     let timing = timing::summarise(&log.rows);
     let outcome = log

@@ -259,6 +259,21 @@ impl<X: ProgramTopics> RecorderProducer<X> {
             std::thread::sleep(Duration::from_micros(100));
         }
     }
+
+    /// Queues an event, waiting while the event queue is full, as
+    /// [`push_wait`](Self::push_wait) does for samples: never for the real-time loop.
+    pub fn event_wait(&mut self, e: &Event) -> bool {
+        loop {
+            if self.events.push(*e).is_ok() {
+                return true;
+            }
+            if self.recorder_ended() {
+                self.shared.events_dropped.fetch_add(1, Ordering::Relaxed);
+                return false;
+            }
+            std::thread::sleep(Duration::from_micros(100));
+        }
+    }
 }
 
 /// The recorder thread; [`finish`](Self::finish) it after dropping the producer.

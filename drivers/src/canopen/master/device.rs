@@ -142,10 +142,9 @@ impl<T: Transport> CanopenDevice<T> {
             nodes[2] = NodeRt::new(f.node, "forces", f.tpdos.iter().map(|p| p.every_syncs));
             node_count = 3;
         }
-        let mut heartbeats = HeartbeatConsumer::new();
-        for n in &nodes[..node_count] {
-            heartbeats.expect(n.id, 0.0);
-        }
+        // Nothing expected yet: times are the bus's receive stamps, which start
+        // with the first frame; a node never heard is judged in cycles (`supervise`).
+        let heartbeats = HeartbeatConsumer::new();
         let master = NodeId::new(cfg.master_node_id).unwrap_or(NodeId::new(127).expect("127"));
         let mut master_heartbeat =
             HeartbeatProducer::new(master, cfg.master_heartbeat_ms as f64 / 1e3);
