@@ -275,3 +275,46 @@ fn help_explains_the_sweep() {
         assert!(help.contains(word), "{word} missing from help:\n{help}");
     }
 }
+
+/// The analysed cycle is found whatever the loop rate and frequency: found tried
+/// as a new user would, 1.5 mm roll at 7 Hz and 5000 Hz once gave a NaN row (the
+/// window of segment times fell short of the period by a rounding).
+#[test]
+fn the_analysed_cycle_is_found_between_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    for (i, (amp, freq, rate)) in [
+        ("1.5", "7", "5000"),
+        ("2", "3.3", "3000"),
+        ("1", "9.7", "700"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let out = dir.path().join(format!("run{i}"));
+        let o = hisrig(&[
+            "model",
+            "sweep",
+            "--motion",
+            "roll",
+            "--amplitude-mm",
+            amp,
+            "--freqs",
+            freq,
+            "--rate-hz",
+            rate,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let (_, rows) = read_csv(&out.join("summary.csv"));
+        assert_eq!(rows.len(), 1);
+        for field in &rows[0][2..] {
+            let x: f64 = field.parse().unwrap();
+            assert!(
+                x.is_finite(),
+                "{amp} mm {freq} Hz at {rate} Hz: {:?}",
+                rows[0]
+            );
+        }
+    }
+}

@@ -89,6 +89,29 @@ fn a_sweep_the_envelope_cannot_follow_is_refused_before_anything_moves() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("safety.left.velocity_m_s"), "{err}");
     assert!(!out.exists());
+    // Frequencies the loop cannot represent (found tried as a new user would:
+    // --freqs 1e9 once completed with an empty report).
+    for (args, key) in [
+        (
+            &["--freqs", "1e9"][..],
+            "sweep.freqs_hz (--freqs) = 1000000000",
+        ),
+        (&["--freqs", "1,60"][..], "sweep.freqs_hz (--freqs) = 60"),
+        (&["--freqs", "0"][..], "sweep.freqs_hz (--freqs) = 0"),
+        (
+            &["--chirp", "0.5:100:10"][..],
+            "sweep.chirp (--chirp) frequency = 100",
+        ),
+    ] {
+        let mut all = vec!["sweep", "--out", out.to_str().unwrap()];
+        all.extend_from_slice(args);
+        let o = hisrig(&all);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(key), "{args:?}: {err}");
+        assert!(err.contains("must be in (0, 50] Hz"), "{args:?}: {err}");
+        assert!(!out.exists());
+    }
     let o = hisrig(&["sweep", "--device", "usb0", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);

@@ -89,6 +89,10 @@ pub fn effective_config(args: &Args) -> Result<RigConfig, CommandError> {
         cfg.rig.rate_hz = r;
     }
     cfg.validate().map_err(|e| CommandError::Usage(e.0))?;
+    // The sweep's own: other commands read the same config and leave [sweep] alone.
+    cfg.sweep
+        .check_frequency_bounds(cfg.rig.rate_hz)
+        .map_err(|e| CommandError::Usage(e.0))?;
     Ok(cfg)
 }
 

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 
 pub use hil::{HilSection, Mapping};
 pub use hpu::HpuSection;
-pub use sweep::SweepSection;
+pub use sweep::{max_freq_hz, SweepSection, MIN_SAMPLES_PER_CYCLE};
 
 /// The whole rig config.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]

@@ -54,4 +54,63 @@ impl SweepSection {
         }
         Ok(())
     }
+
+    /// Checks every excitation frequency against what the loop at `rate_hz` can
+    /// represent: positive, and at most [`max_freq_hz`] (stepped-sine
+    /// frequencies and both ends of a chirp; a chirp that does not parse is left to
+    /// the program's own check, which names its format).
+    pub fn check_frequency_bounds(&self, rate_hz: f64) -> Result<(), ConfigError> {
+        let max = max_freq_hz(rate_hz);
+        let check = |key: &str, f: f64| {
+            if f.is_finite() && f > 0.0 && f <= max {
+                Ok(())
+            } else {
+                Err(bad(
+                    key,
+                    f,
+                    &format!(
+                        "must be in (0, {max}] Hz (rig.rate_hz = {rate_hz} / \
+                         {MIN_SAMPLES_PER_CYCLE}: the loop must sample each cycle at least \
+                         {MIN_SAMPLES_PER_CYCLE} times)"
+                    ),
+                ))
+            }
+        };
+        match &self.chirp {
+            Some(spec) => {
+                let ends: Vec<f64> = spec
+                    .split(':')
+                    .take(2)
+                    .filter_map(|x| x.trim().parse().ok())
+                    .collect();
+                for f in ends {
+                    check("sweep.chirp (--chirp) frequency", f)?;
+                }
+            }
+            None => {
+                if self.freqs_hz.is_empty() {
+                    return Err(bad(
+                        "sweep.freqs_hz",
+                        "[]",
+                        "must list at least one frequency",
+                    ));
+                }
+                for &f in &self.freqs_hz {
+                    check("sweep.freqs_hz (--freqs)", f)?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Fewest loop samples per cycle of an excitation: below it the first harmonic,
+/// the envelope's velocity and acceleration limits and the recorded loops lose
+/// the shape of the sine (at 20 samples the sampled peak is within 1.3 % of the
+/// true one).
+pub const MIN_SAMPLES_PER_CYCLE: f64 = 20.0;
+
+/// Highest excitation frequency (Hz) the loop at `rate_hz` may be asked for.
+pub fn max_freq_hz(rate_hz: f64) -> f64 {
+    rate_hz / MIN_SAMPLES_PER_CYCLE
 }

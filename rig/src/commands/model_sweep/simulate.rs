@@ -105,6 +105,31 @@ fn window(
     range.start + start..range.start + end.max(start)
 }
 
+/// Index range of the last cycle of `period` ending at the last sample at or
+/// before `steady_end_s`, starting at the last sample at or before one period
+/// earlier, so the record always spans a whole period and the analysis can
+/// interpolate the cycle's exact start. (A window of segment times alone missed
+/// the period by a rounding when `steady_end_s` fell between two samples.)
+fn last_full_cycle(
+    samples: &[RunSample],
+    segment: &std::ops::Range<usize>,
+    steady_end_s: f64,
+    period: f64,
+    dt: f64,
+) -> std::ops::Range<usize> {
+    let eps = 1e-9 * dt;
+    let s = &samples[segment.clone()];
+    let end = s.partition_point(|x| x.input.segment_t_s <= steady_end_s + eps);
+    let Some(last) = end.checked_sub(1) else {
+        return segment.start..segment.start;
+    };
+    let t_end = s[last].input.segment_t_s;
+    let start = s
+        .partition_point(|x| x.input.segment_t_s <= t_end - period + eps)
+        .saturating_sub(1);
+    segment.start + start..segment.start + end
+}
+
 fn analyse(signal: &SteppedSine, samples: &[RunSample], dt: f64) -> Vec<CycleResult> {
     let mut out = Vec::new();
     for (i, seg) in signal.segments().iter().enumerate() {
@@ -118,14 +143,7 @@ fn analyse(signal: &SteppedSine, samples: &[RunSample], dt: f64) -> Vec<CycleRes
             seg.steady_start_s,
             seg.steady_start_s + period,
         );
-        // One sample interval of slack before the cycle so the analysis can
-        // interpolate its exact start.
-        let last_cycle = window(
-            samples,
-            &segment,
-            seg.steady_end_s - period - dt,
-            seg.steady_end_s,
-        );
+        let last_cycle = last_full_cycle(samples, &segment, seg.steady_end_s, period, dt);
         let cyc = &samples[last_cycle.clone()];
         let t: Vec<f64> = cyc.iter().map(|s| s.input.segment_t_s).collect();
         let z: Vec<f64> = cyc.iter().map(|s| s.input.strokes.z_l_m).collect();
