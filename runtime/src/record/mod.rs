@@ -248,31 +248,40 @@ impl<X: ProgramTopics> RecorderProducer<X> {
     /// producers faster than real time (simulation, replay), never for the real-time loop.
     /// False (and counted as dropped) only when the recorder thread has ended.
     pub fn push_wait(&mut self, s: &Sample<X>) -> bool {
-        loop {
-            if self.samples.push(*s).is_ok() {
-                return true;
-            }
-            if self.recorder_ended() {
-                self.shared.dropped.fetch_add(1, Ordering::Relaxed);
-                return false;
-            }
-            std::thread::sleep(Duration::from_micros(100));
-        }
+        push_waiting(&mut self.samples, *s, &self.shared.ended, &self.shared.dropped)
     }
 
     /// Queues an event, waiting while the event queue is full, as
     /// [`push_wait`](Self::push_wait) does for samples: never for the real-time loop.
     pub fn event_wait(&mut self, e: &Event) -> bool {
-        loop {
-            if self.events.push(*e).is_ok() {
-                return true;
-            }
-            if self.recorder_ended() {
-                self.shared.events_dropped.fetch_add(1, Ordering::Relaxed);
-                return false;
-            }
-            std::thread::sleep(Duration::from_micros(100));
+        push_waiting(
+            &mut self.events,
+            *e,
+            &self.shared.ended,
+            &self.shared.events_dropped,
+        )
+    }
+}
+
+/// Pushes `item`, sleeping 100 µs at a time while `queue` is full; false (counted
+/// in `dropped`) once the recorder has `ended`.
+fn push_waiting<T>(
+    queue: &mut rtrb::Producer<T>,
+    item: T,
+    ended: &AtomicBool,
+    dropped: &AtomicU64,
+) -> bool {
+    let mut item = item;
+    loop {
+        match queue.push(item) {
+            Ok(()) => return true,
+            Err(rtrb::PushError::Full(back)) => item = back,
         }
+        if ended.load(Ordering::Acquire) {
+            dropped.fetch_add(1, Ordering::Relaxed);
+            return false;
+        }
+        std::thread::sleep(Duration::from_micros(100));
     }
 }
 

@@ -6,6 +6,7 @@
 use crate::protocol::busload::worst_case_frame_bits;
 
 use super::config::CanopenConfig;
+use super::pdo_set::master_pdos;
 
 /// One kind of frame's share of the bus.
 #[derive(Debug, Clone, PartialEq)]
@@ -65,57 +66,17 @@ pub fn canopen_busload(cfg: &CanopenConfig, rate_hz: f64) -> CanopenBusLoad {
         });
     };
     add("SYNC".into(), 0x080, 0, cycle);
-    let forces = cfg.force_node();
-    for (role, axis) in [("left axis", &cfg.left), ("right axis", &cfg.right)] {
-        let id = axis.node as u16;
-        add(
-            format!("{role} RPDO1 (controlword, target)"),
-            0x200 + id,
-            6,
-            cycle,
-        );
-        if axis.velocity_offset {
-            add(
-                format!("{role} RPDO2 (velocity offset)"),
-                0x300 + id,
-                4,
-                cycle,
-            );
-        }
-        // With a force node the drive's own force is not sent.
-        if forces.is_some() {
-            add(
-                format!("{role} TPDO1 (statusword, position)"),
-                0x180 + id,
-                6,
-                cycle,
-            );
-        } else {
-            add(
-                format!("{role} TPDO1 (statusword, position, force)"),
-                0x180 + id,
-                8,
-                cycle,
-            );
-        }
+    for p in master_pdos(cfg).iter().filter(|p| p.used) {
+        add(p.name(), p.cob_id(), p.dlc(), cycle * p.every_syncs as f64);
+    }
+    let mut nodes = vec![("left axis", cfg.left.node), ("right axis", cfg.right.node)];
+    if let Some(f) = cfg.force_node() {
+        nodes.push(("forces", f.node));
+    }
+    for (role, node) in nodes {
         add(
             format!("{role} heartbeat"),
-            0x700 + id,
-            1,
-            cfg.node_heartbeat_ms as f64 / 1e3,
-        );
-    }
-    if let Some(f) = forces {
-        let id = f.node as u16;
-        add("forces TPDO1 (two forces)".into(), 0x180 + id, 8, cycle);
-        if f.pressure_channels.len() == 6 {
-            let every = cycle * f.pressure_every_syncs as f64;
-            add("forces TPDO2 (four pressures)".into(), 0x280 + id, 8, every);
-            add("forces TPDO3 (two pressures)".into(), 0x380 + id, 4, every);
-        }
-        add(
-            "forces heartbeat".into(),
-            0x700 + id,
+            0x700 + node as u16,
             1,
             cfg.node_heartbeat_ms as f64 / 1e3,
         );

@@ -6,6 +6,7 @@ pub mod busload;
 pub mod config;
 pub mod device;
 pub mod layout;
+pub mod pdo_set;
 pub mod startup;
 
 pub use config::{CanopenConfig, CanopenConfigError};

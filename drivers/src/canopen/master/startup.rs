@@ -10,14 +10,15 @@ use std::time::{Duration, Instant};
 use crate::canopen::cia402::State;
 use crate::canopen::eds::{self, ParsedFile};
 use crate::canopen::nmt::{decode_error_control, NmtCommand, NmtState};
-use crate::canopen::pdo::{remap_writes, MappedObject, PdoComm, PdoDirection, PdoMapping};
+use crate::canopen::pdo::{MappedObject, PdoDirection, PdoMapping};
 use crate::canopen::sdo::client::{SdoClient, SdoError};
 use crate::canopen::sdo::AbortCode;
-use crate::canopen::{cob, NodeId};
+use crate::canopen::NodeId;
 use crate::transport::{BusEvent, Transport};
 
 use super::config::{CanopenConfig, FileRef};
 use super::layout::{AxisLayout, ForceLayout, Layout, Pdo, RxField, TxField};
+use super::pdo_set::master_pdos;
 
 /// What the start-up found and set, for the real-time device.
 #[derive(Debug, Clone, PartialEq)]
@@ -263,9 +264,11 @@ pub fn start_up<T: Transport>(
                     .map_err(sdo_err)?;
             }
         } else {
-            for (index, sub, data) in default_pdo_writes(cfg, n) {
-                sdo.download(bus, n.id, index, sub, &data)
-                    .map_err(sdo_err)?;
+            for pdo in master_pdos(cfg).iter().filter(|p| p.node == n.id) {
+                for (index, sub, data) in pdo.writes() {
+                    sdo.download(bus, n.id, index, sub, &data)
+                        .map_err(sdo_err)?;
+                }
             }
         }
         sdo.download_u16(bus, n.id, 0x1017, 0, cfg.node_heartbeat_ms)
@@ -533,123 +536,6 @@ fn wait_mode<T: Transport>(
         }
         std::thread::sleep(Duration::from_millis(5));
     }
-}
-
-/// The master's own PDO set for a node without a DCF (see the "connect a
-/// CANopen drive" page): axes take controlword + target position (+ velocity
-/// offset) and send statusword + position actual + force actual on every SYNC;
-/// the force node sends the forces every SYNC and the pressures every
-/// `pressure_every_syncs`.
-fn default_pdo_writes(cfg: &CanopenConfig, n: &Node) -> Vec<(u16, u8, Vec<u8>)> {
-    let mapping = |objects: &[(u16, u8, u8)]| {
-        PdoMapping::new(
-            &objects
-                .iter()
-                .map(|&(index, sub, bits)| MappedObject { index, sub, bits })
-                .collect::<Vec<_>>(),
-        )
-        .expect("the master's own PDOs fit 64 bits")
-    };
-    let comm = |cob_id: u16, transmission_type: u8| PdoComm {
-        cob_id: cob_id as u32,
-        transmission_type,
-        inhibit_100us: 0,
-        event_timer_ms: 0,
-    };
-    let off = |cob_id: u16| PdoComm {
-        cob_id: 0x8000_0000 | cob_id as u32,
-        transmission_type: 1,
-        inhibit_100us: 0,
-        event_timer_ms: 0,
-    };
-    let id = n.id;
-    let mut w = Vec::new();
-    if n.is_axis {
-        let velocity = if n.id.get() == cfg.left.node {
-            cfg.left.velocity_offset
-        } else {
-            cfg.right.velocity_offset
-        };
-        w.extend(remap_writes(
-            PdoDirection::Receive,
-            0,
-            &comm(cob::rpdo(1, id), 1),
-            &mapping(&[(0x6040, 0, 16), (0x607A, 0, 32)]),
-        ));
-        if velocity {
-            w.extend(remap_writes(
-                PdoDirection::Receive,
-                1,
-                &comm(cob::rpdo(2, id), 1),
-                &mapping(&[(0x60B1, 0, 32)]),
-            ));
-        } else {
-            w.extend(remap_writes(
-                PdoDirection::Receive,
-                1,
-                &off(cob::rpdo(2, id)),
-                &mapping(&[]),
-            ));
-        }
-        w.extend(remap_writes(
-            PdoDirection::Transmit,
-            0,
-            &comm(cob::tpdo(1, id), 1),
-            // With a force node the drive's own force would only load the bus.
-            &if cfg.force_node().is_some() {
-                mapping(&[(0x6041, 0, 16), (0x6064, 0, 32)])
-            } else {
-                mapping(&[(0x6041, 0, 16), (0x6064, 0, 32), (0x6077, 0, 16)])
-            },
-        ));
-        w.extend(remap_writes(
-            PdoDirection::Transmit,
-            1,
-            &off(cob::tpdo(2, id)),
-            &mapping(&[]),
-        ));
-    } else if let Some(f) = cfg.force_node() {
-        w.extend(remap_writes(
-            PdoDirection::Transmit,
-            0,
-            &comm(cob::tpdo(1, id), 1),
-            &mapping(&[
-                (0x9130, f.force_channels[0], 32),
-                (0x9130, f.force_channels[1], 32),
-            ]),
-        ));
-        let p = &f.pressure_channels;
-        if p.len() == 6 {
-            let every = f.pressure_every_syncs;
-            w.extend(remap_writes(
-                PdoDirection::Transmit,
-                1,
-                &comm(cob::tpdo(2, id), every),
-                &mapping(&[
-                    (0x7130, p[0], 16),
-                    (0x7130, p[1], 16),
-                    (0x7130, p[2], 16),
-                    (0x7130, p[3], 16),
-                ]),
-            ));
-            w.extend(remap_writes(
-                PdoDirection::Transmit,
-                2,
-                &comm(cob::tpdo(3, id), every),
-                &mapping(&[(0x7130, p[4], 16), (0x7130, p[5], 16)]),
-            ));
-        } else {
-            for k in 1..3u8 {
-                w.extend(remap_writes(
-                    PdoDirection::Transmit,
-                    k,
-                    &off(cob::tpdo(k + 1, id)),
-                    &mapping(&[]),
-                ));
-            }
-        }
-    }
-    w
 }
 
 /// Reads one PDO's COB-ID and mapping back from the node.
