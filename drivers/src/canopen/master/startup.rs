@@ -356,32 +356,14 @@ fn wait_boot_ups<T: Transport>(
     nodes: &[Node],
     timeout_s: f64,
 ) -> Result<(), StartupError> {
-    let start = Instant::now();
-    let mut booted = vec![false; nodes.len()];
-    while booted.iter().any(|b| !b) {
-        let waited = start.elapsed().as_secs_f64();
-        if waited >= timeout_s {
-            let i = booted.iter().position(|b| !b).unwrap_or(0);
-            return Err(StartupError::NoBootUp {
-                role: nodes[i].role,
-                node: nodes[i].id,
-                waited_s: waited,
-            });
-        }
-        let left = Duration::from_secs_f64((timeout_s - waited).max(0.001));
-        match bus.recv_timeout(left) {
-            Ok(Some(BusEvent::Frame(r))) => {
-                if let Some((id, NmtState::BootUp)) = decode_error_control(&r.frame) {
-                    if let Some(i) = nodes.iter().position(|n| n.id == id) {
-                        booted[i] = true;
-                    }
-                }
-            }
-            Ok(_) => {}
-            Err(e) => return Err(StartupError::Bus(e.to_string())),
-        }
-    }
-    Ok(())
+    wait_states(bus, nodes, timeout_s, NmtState::BootUp).map_err(|w| match w {
+        Waited::Bus(e) => StartupError::Bus(e),
+        Waited::TimedOut { node, waited_s, .. } => StartupError::NoBootUp {
+            role: nodes[node].role,
+            node: nodes[node].id,
+            waited_s,
+        },
+    })
 }
 
 fn wait_operational<T: Transport>(
@@ -392,32 +374,68 @@ fn wait_operational<T: Transport>(
     // Two heartbeat periods and a margin: each node reports its new state in its
     // next heartbeat.
     let timeout_s = (3.0 * cfg.node_heartbeat_ms as f64 / 1e3 + 0.5).max(cfg.sdo_timeout_s);
+    wait_states(bus, nodes, timeout_s, NmtState::Operational).map_err(|w| match w {
+        Waited::Bus(e) => StartupError::Bus(e),
+        Waited::TimedOut {
+            node,
+            waited_s,
+            last,
+        } => StartupError::NotOperational {
+            role: nodes[node].role,
+            node: nodes[node].id,
+            waited_s,
+            state: last.map_or("no heartbeat", NmtState::name),
+        },
+    })
+}
+
+/// Why [`wait_states`] gave up.
+enum Waited {
+    /// The bus failed.
+    Bus(String),
+    /// `nodes[node]` had not reported the state after `waited_s`; `last` is what
+    /// it reported last, if anything.
+    TimedOut {
+        node: usize,
+        waited_s: f64,
+        last: Option<NmtState>,
+    },
+}
+
+/// Reads error-control frames (boot-up, heartbeats) until every node of `nodes`
+/// has reported `want`, for at most `timeout_s`.
+fn wait_states<T: Transport>(
+    bus: &mut T,
+    nodes: &[Node],
+    timeout_s: f64,
+    want: NmtState,
+) -> Result<(), Waited> {
     let start = Instant::now();
     let mut state: Vec<Option<NmtState>> = vec![None; nodes.len()];
-    while state.iter().any(|s| *s != Some(NmtState::Operational)) {
-        let waited = start.elapsed().as_secs_f64();
-        if waited >= timeout_s {
-            let i = state
-                .iter()
-                .position(|s| *s != Some(NmtState::Operational))
-                .unwrap_or(0);
-            return Err(StartupError::NotOperational {
-                role: nodes[i].role,
-                node: nodes[i].id,
-                waited_s: waited,
-                state: state[i].map_or("no heartbeat", NmtState::name),
+    while let Some(i) = state.iter().position(|s| *s != Some(want)) {
+        let waited_s = start.elapsed().as_secs_f64();
+        if waited_s >= timeout_s {
+            return Err(Waited::TimedOut {
+                node: i,
+                waited_s,
+                last: state[i],
             });
         }
-        match bus.recv_timeout(Duration::from_secs_f64((timeout_s - waited).max(0.001))) {
+        let left = Duration::from_secs_f64((timeout_s - waited_s).max(0.001));
+        match bus.recv_timeout(left) {
             Ok(Some(BusEvent::Frame(r))) => {
                 if let Some((id, s)) = decode_error_control(&r.frame) {
-                    if let Some(i) = nodes.iter().position(|n| n.id == id) {
-                        state[i] = Some(s);
+                    // Once reported, it counts: a boot-up is followed by heartbeats
+                    // of PRE-OPERATIONAL.
+                    if let Some(k) = nodes.iter().position(|n| n.id == id) {
+                        if state[k] != Some(want) {
+                            state[k] = Some(s);
+                        }
                     }
                 }
             }
             Ok(_) => {}
-            Err(e) => return Err(StartupError::Bus(e.to_string())),
+            Err(e) => return Err(Waited::Bus(e.to_string())),
         }
     }
     Ok(())
