@@ -30,6 +30,9 @@ pub struct HisrigCanDevice<T: Transport> {
     pressures_received_s: [Option<f64>; 2],
     /// Time of the last heartbeat sent (NaN: none yet).
     last_heartbeat_s: f64,
+    /// FEEDBACK_L/R frames the device has numbered up to the latest received (its
+    /// alive counter unwrapped: lost frames counted; 0 before the first).
+    feedback_seq: [u64; 2],
 }
 
 /// The protocol's command for a device-neutral one.
@@ -53,6 +56,7 @@ impl<T: Transport> HisrigCanDevice<T> {
             protocol_status: None,
             pressures_received_s: [None; 2],
             last_heartbeat_s: f64::NAN,
+            feedback_seq: [0; 2],
         }
     }
 
@@ -74,7 +78,7 @@ impl<T: Transport> HisrigCanDevice<T> {
         for _ in 0..256 {
             match self.transport.try_recv() {
                 Ok(Some(BusEvent::Frame(r))) => match self.rx.accept(&r.frame) {
-                    Ok((msg, _lost)) => self.absorb(msg, now_s, r.timestamp),
+                    Ok((msg, lost)) => self.absorb(msg, lost, now_s, r.timestamp),
                     // Counted in the receiver's statistics.
                     Err(RxError::Decode(_) | RxError::Repeated(_) | RxError::WrongDirection(_)) => {
                     }
@@ -136,14 +140,17 @@ impl<T: Transport> HisrigCanDevice<T> {
         link.rx_lost = rx.lost;
     }
 
-    fn absorb(&mut self, msg: Message, now_s: f64, timestamp: SystemTime) {
+    /// Takes a message accepted after `lost` missing frames of its kind.
+    fn absorb(&mut self, msg: Message, lost: u8, now_s: f64, timestamp: SystemTime) {
         match msg {
             Message::Feedback {
                 actuator,
                 position_m,
                 force_n,
             } => {
-                self.meas.feedback[actuator.index()] = Some(Stamped {
+                let i = actuator.index();
+                self.feedback_seq[i] += 1 + u64::from(lost);
+                self.meas.feedback[i] = Some(Stamped {
                     value: ActuatorFeedback {
                         position_m,
                         force_n,
@@ -151,6 +158,7 @@ impl<T: Transport> HisrigCanDevice<T> {
                     received_s: now_s,
                     timestamp,
                     sampled_s: None,
+                    sequence: Some(self.feedback_seq[i]),
                 });
             }
             Message::Status(status) => {
@@ -159,6 +167,7 @@ impl<T: Transport> HisrigCanDevice<T> {
                     received_s: now_s,
                     timestamp,
                     sampled_s: None,
+                    sequence: None,
                 });
                 self.meas.status = Some(Stamped {
                     value: DeviceStatus {
@@ -170,6 +179,7 @@ impl<T: Transport> HisrigCanDevice<T> {
                     received_s: now_s,
                     timestamp,
                     sampled_s: None,
+                    sequence: None,
                 });
             }
             Message::PressuresA(p) => {

@@ -6,7 +6,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use crate::commands::{
-    bench, can, canopen, comfort, hil, hpu, model_sweep, report, sim, simdev, sweep, track, vehicle,
+    bench, can, canopen, comfort, hil, hpu, identify, model_sweep, report, sim, simdev, sweep,
+    track, vehicle,
 };
 use crate::exit::{CommandError, ExitStatus};
 
@@ -51,6 +52,25 @@ enum Command {
     ///
     /// Exit codes as `hisrig sweep`.
     Hil(hil::Args),
+    /// Actuator identification: the command -> measured position response of each
+    /// actuator (with the specimen mounted) from a low-amplitude multisine, through
+    /// the real-time loop, the safety layer and the recorder as `hisrig sweep`,
+    /// and a fitted pure delay + second-order model per side (delay, natural
+    /// frequency, damping, gain) with its fit error.
+    ///
+    /// The run folder gets config.toml, run.mcap, identify.csv (gain, phase,
+    /// coherence and the fitted model per line and side), identify.toml (a snippet
+    /// that `[hil.compensation]` and `[simdev]` take as it is) and bode.png. The
+    /// command is the setpoint the safety layer sent; the excitation is checked
+    /// against the envelope before anything moves.
+    ///
+    /// Two models per side: "chain", setpoint sent -> position as the loop sees it
+    /// (its low-frequency delay is `[hil.compensation] delay_s`), and "actuator",
+    /// the same with the loop's half-cycle hold and the position's age taken out
+    /// (`[simdev]`). See docs/src/guide/identify.md.
+    ///
+    /// Exit codes as `hisrig sweep`; 1 also when a side could not be fitted.
+    Identify(identify::Args),
     /// Report of a recorded run: characterisation from the measured signals with the
     /// HIS model's prediction for the same motion, loop timing, safety events.
     ///
@@ -146,6 +166,7 @@ pub fn run(cli: Cli) -> Result<(), CommandError> {
     match cli.command {
         Command::Sweep(args) => sweep::command(&args),
         Command::Hil(args) => hil::command(&args),
+        Command::Identify(args) => identify::command(&args),
         Command::Report(args) => report::command(&args),
         Command::Model(cmd) => model_sweep::command(&cmd),
         Command::Vehicle(cmd) => vehicle::command(&cmd),

@@ -106,6 +106,12 @@ fn measured_stiffness_is_the_model_seen_through_the_load_cell() {
             "k_loss_n_per_m",
             "loss_angle_deg",
             "energy_per_cycle_j",
+            "corrected_amplitude_m",
+            "corrected_peak_force_n",
+            "corrected_k_storage_n_per_m",
+            "corrected_k_loss_n_per_m",
+            "corrected_loss_angle_deg",
+            "corrected_energy_per_cycle_j",
             "model_peak_force_n",
             "model_k_storage_n_per_m",
             "model_k_loss_n_per_m",
@@ -138,11 +144,26 @@ fn measured_stiffness_is_the_model_seen_through_the_load_cell() {
             row[2],
             rel * 100.0
         );
-        // Seen: at most 0.16 % and 0.35 deg (0.24 ms at 4 Hz, a quarter of a loop
-        // period: how positions and forces pair within a cycle). A wrong model or
-        // a missing load-cell lag is several per cent and degrees.
+        // Seen: at most 0.14 % and 0.1 deg. A wrong model or a missing load-cell
+        // lag is several per cent and degrees.
         assert!(rel < 0.01, "|K*| off by {:.2} %: {row:?}", rel * 100.0);
         assert!(d.abs() < 0.5, "loss angle off by {d:.2} deg: {row:?}");
+        // The corrected figures undo that lag: they are the model's.
+        let corrected = (
+            num("corrected_k_storage_n_per_m"),
+            num("corrected_k_loss_n_per_m"),
+        );
+        let rel = (mag(corrected) / mag(model) - 1.0).abs();
+        let d = angle(corrected) - angle(model);
+        assert!(
+            rel < 0.01,
+            "corrected |K*| off by {:.2} %: {row:?}",
+            rel * 100.0
+        );
+        assert!(
+            d.abs() < 0.5,
+            "corrected loss angle off by {d:.2} deg: {row:?}"
+        );
     }
 }
 

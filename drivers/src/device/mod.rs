@@ -42,6 +42,11 @@ pub struct Stamped<T> {
     /// When the device sampled it, on the caller's clock, where the protocol
     /// says (CANopen: the SYNC the drive sampled at); `None` otherwise.
     pub sampled_s: Option<f64>,
+    /// The device's number of this message, where it numbers a periodic one
+    /// (the hisrig CAN FEEDBACK frames: the alive counter unwrapped, frames lost
+    /// counted, 1 for the first received); `None` otherwise. With the device's
+    /// fixed period it dates the sample (`hisrig_model::sample_clock`).
+    pub sequence: Option<u64>,
 }
 
 /// One actuator's feedback.

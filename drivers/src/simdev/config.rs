@@ -46,6 +46,12 @@ pub struct SimDeviceConfig {
     pub travel_limit_m: f64,
     /// Load-cell (first-order low-pass) bandwidth (Hz), default 100, allowed [10, 1000].
     pub load_cell_bandwidth_hz: f64,
+    /// Pure delay from the actuator position to its sensed reading (s), default 0,
+    /// allowed [0, 0.05]: with `force_delay_s`, a skew between the channels.
+    pub position_delay_s: f64,
+    /// Pure delay from the load cell's filtered force to its reading (s), default 0,
+    /// allowed [0, 0.05].
+    pub force_delay_s: f64,
     /// Load-cell Gaussian noise (N RMS), default 5, allowed [0, 1000].
     pub load_cell_noise_n: f64,
     /// Load-cell range (N, each way), default 60000, allowed (0, 65535] (the
@@ -96,6 +102,8 @@ impl Default for SimDeviceConfig {
             feedback_rate_hz: 1000.0,
             travel_limit_m: 0.05,
             load_cell_bandwidth_hz: 100.0,
+            position_delay_s: 0.0,
+            force_delay_s: 0.0,
             load_cell_noise_n: 5.0,
             load_cell_range_n: 60_000.0,
             watchdog_s: 0.020,
@@ -199,6 +207,11 @@ impl SimDeviceConfig {
                 closed("load_cell_bandwidth_hz", 10.0, 1000.0, "Hz"),
                 self.load_cell_bandwidth_hz,
             ),
+            (
+                closed("position_delay_s", 0.0, 0.05, "s"),
+                self.position_delay_s,
+            ),
+            (closed("force_delay_s", 0.0, 0.05, "s"), self.force_delay_s),
             (
                 closed("load_cell_noise_n", 0.0, 1000.0, "N"),
                 self.load_cell_noise_n,

@@ -66,8 +66,9 @@ const LATCHING: u16 = !DeviceFaults::HYDRAULIC_LIMIT;
 /// FEEDBACK convention) through a first-order low-pass at
 /// `load_cell_bandwidth_hz`, plus Gaussian noise of `load_cell_noise_n` RMS
 /// (seeded, reproducible), plus the ForceBias injection, saturated at
-/// `load_cell_range_n`, minus the zero offset. A raw reading beyond the range
-/// trips FORCE_OVERLOAD_LEFT/RIGHT. Measured position = actuator position. A
+/// `load_cell_range_n`, minus the zero offset, delayed by `force_delay_s`. A raw
+/// reading beyond the range trips FORCE_OVERLOAD_LEFT/RIGHT. Measured position =
+/// actuator position delayed by `position_delay_s`. A
 /// frozen sensor (FreezeSensor) keeps reporting, as valid, its last position and
 /// force. ZeroLoadCells (accepted only when Disabled and not ramping) takes the
 /// present filtered reading, bias included, as the offset.

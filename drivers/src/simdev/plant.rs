@@ -50,6 +50,10 @@ struct Axis {
     cell: LoadCell,
     frozen: bool,
     force_bias_n: f64,
+    /// The position and the load cell's reading on their way to the sensed ones
+    /// (`position_delay_s`, `force_delay_s`).
+    position_delay: DelayLine,
+    force_delay: DelayLine,
     sensed_position_m: f64,
     sensed_force_n: f64,
 }
@@ -107,10 +111,12 @@ impl Axis {
 /// Gaussian noise of `load_cell_noise_n` RMS (one sample per cell per step, left
 /// first, from a stream seeded by `seed`, drawn whatever the injections, so the
 /// same seed gives the same noise), plus the force bias, saturated at
-/// `load_cell_range_n`, minus the zero offset (`measured_forces_n`). A raw
+/// `load_cell_range_n`, minus the zero offset, delayed by `force_delay_s`
+/// (`measured_forces_n`). A raw
 /// reading beyond the range, or not a number, is `force_over_range`. The sensed
-/// position is the actuator position. A frozen sensor keeps its last sensed
-/// position and force (at start-up: position 0, the initial rod force plus the
+/// position is the actuator position delayed by `position_delay_s` (both delays
+/// are ring buffers at the internal step, fractions of a step interpolated). A
+/// frozen sensor keeps its last sensed position and force (at start-up: position 0, the initial rod force plus the
 /// bias). `zero_load_cells` takes the present filtered reading, bias included,
 /// as the offset. The start-up freezes and bias are those of the configuration.
 #[derive(Debug, Clone)]
@@ -151,6 +157,8 @@ impl Plant {
             ),
             frozen: frozen[i],
             force_bias_n: cfg.force_bias_n,
+            position_delay: DelayLine::new(cfg.position_delay_s, dt_s, 0.0),
+            force_delay: DelayLine::new(cfg.force_delay_s, dt_s, forces[i] + cfg.force_bias_n),
             sensed_position_m: 0.0,
             sensed_force_n: forces[i] + cfg.force_bias_n,
         };
@@ -216,9 +224,12 @@ impl Plant {
             // not depend on the injections.
             let z: f64 = self.rng_noise.sample(StandardNormal);
             a.cell.step(forces[i], self.noise_n * z, a.force_bias_n);
+            // Delayed whether or not frozen, so a release shows the present reading.
+            let position_m = a.position_delay.push(a.servo.position_m());
+            let force_n = a.force_delay.push(a.cell.reading_n());
             if !a.frozen {
-                a.sensed_position_m = a.servo.position_m();
-                a.sensed_force_n = a.cell.reading_n();
+                a.sensed_position_m = position_m;
+                a.sensed_force_n = force_n;
             }
         }
         self.steps += 1;
@@ -468,5 +479,34 @@ mod tests {
         let f = p.measured_forces_n();
         assert!(f[0].abs() < 1.0 && f[1].abs() < 1.0, "{f:?}");
         assert_eq!(p.sensed_positions_m()[0], p.positions_m()[0]);
+    }
+
+    #[test]
+    fn the_sensor_delays_skew_the_readings_by_whole_steps() {
+        let cfg = SimDeviceConfig {
+            load_cell_noise_n: 0.0,
+            position_delay_s: 0.002,
+            force_delay_s: 0.005,
+            ..SimDeviceConfig::default()
+        };
+        let mut p = Plant::new(&cfg, HisParams::default()).unwrap();
+        let mut quiet = quiet();
+        for x in [&mut p, &mut quiet] {
+            x.set_motion(L, Motion::Follow);
+            x.set_target_m(L, 0.003);
+        }
+        let (mut pos, mut force) = (Vec::new(), Vec::new());
+        for _ in 0..200 {
+            p.step();
+            quiet.step();
+            pos.push((p.sensed_positions_m()[0], quiet.sensed_positions_m()[0]));
+            force.push((p.measured_forces_n()[0], quiet.measured_forces_n()[0]));
+        }
+        // 2 ms = 4 steps, 5 ms = 10 steps at 2 kHz.
+        for k in 10..200 {
+            assert_eq!(pos[k].0, pos[k - 4].1, "step {k}");
+            assert_eq!(force[k].0, force[k - 10].1, "step {k}");
+        }
+        assert!(pos[150].1 > 1e-3, "it moved");
     }
 }

@@ -6,6 +6,7 @@ pub mod canopen;
 pub mod comfort;
 pub mod hil;
 pub mod hpu;
+pub mod identify;
 pub mod model_sweep;
 pub mod report;
 pub mod sim;

@@ -42,12 +42,22 @@ pub struct Args {
         long,
         value_delimiter = ',',
         value_name = "LIST",
-        conflicts_with = "chirp"
+        conflicts_with_all = ["chirp", "multisine"]
     )]
     pub freqs: Option<Vec<f64>>,
     /// A logarithmic chirp instead: F0:F1:DURATION (Hz, Hz, s).
-    #[arg(long, value_name = "F0:F1:DURATION")]
+    #[arg(long, value_name = "F0:F1:DURATION", conflicts_with = "multisine")]
     pub chirp: Option<String>,
+    /// A multisine instead: N log-spaced lines from F0 to F1 (Hz) on the bins of
+    /// a period, low-crest-factor (Schroeder) phases, DURATION (s) of whole
+    /// periods (the first is discarded as the transient), faded in and out; the
+    /// report gives K', K'' and the loss angle at every line in multisine.csv.
+    /// E.g. 0.5:8:8:10.
+    #[arg(long, value_name = "F0:F1:N:DURATION")]
+    pub multisine: Option<String>,
+    /// RMS stroke of the multisine, all lines together (mm) [default: 2].
+    #[arg(long, value_name = "MM")]
+    pub multisine_rms_mm: Option<f64>,
     /// Full-amplitude cycles per frequency [default: 5].
     #[arg(long, value_name = "N")]
     pub cycles: Option<u32>,
@@ -78,9 +88,18 @@ pub fn effective_config(args: &Args) -> Result<RigConfig, CommandError> {
     if let Some(f) = &args.freqs {
         cfg.sweep.freqs_hz = f.clone();
         cfg.sweep.chirp = None;
+        cfg.sweep.multisine = None;
     }
     if let Some(c) = &args.chirp {
         cfg.sweep.chirp = Some(c.clone());
+        cfg.sweep.multisine = None;
+    }
+    if let Some(m) = &args.multisine {
+        cfg.sweep.multisine = Some(m.clone());
+        cfg.sweep.chirp = None;
+    }
+    if let Some(r) = args.multisine_rms_mm {
+        cfg.sweep.multisine_rms_mm = r;
     }
     if let Some(n) = args.cycles {
         cfg.sweep.cycles = n;
@@ -109,7 +128,7 @@ fn check_program(cfg: &RigConfig, program: &Program) -> Result<(), CommandError>
             if need > limit {
                 return Err(CommandError::Usage(format!(
                     "the sweep needs {need:.4} {unit} but safety.{side}.{key} = {limit}: lower sweep.amplitude_mm \
-                     or the highest frequency, or raise the limit (nothing moved)"
+                     (sweep.multisine_rms_mm for a multisine) or the highest frequency, or raise the limit (nothing moved)"
                 )));
             }
         }

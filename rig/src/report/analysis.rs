@@ -4,12 +4,13 @@
 
 use hisrig_model::characterise::{characterise_cycle, CycleCharacteristics};
 use hisrig_model::his::{HisModel, HisParams};
+use hisrig_model::sensors::{correct_cycle, SensorResponse};
 use hisrig_model::signals::Motion;
 use hisrig_model::Strokes;
 
 use crate::programs::sweep::excitation::{Part, Program};
-use hisrig_runtime::record::log::measured_at_s;
-use hisrig_runtime::record::log::Row;
+use hisrig_runtime::config::{SensorResponses, SensorsSection};
+use hisrig_runtime::record::log::{measurement_times, Row, TimeSource};
 
 /// Analysis points per octave of a chirp.
 pub const CHIRP_POINTS_PER_OCTAVE: f64 = 3.0;
@@ -32,8 +33,13 @@ pub struct Analysed {
     pub freq_hz: f64,
     /// Rows of the analysed cycle (indices into the log's rows).
     pub rows: std::ops::Range<usize>,
-    /// Measured, per cylinder `[left, right]` (applied force = minus the rod force).
+    /// Measured, per cylinder `[left, right]` (applied force = minus the rod force),
+    /// from the readings as they are (raw).
     pub measured: [Result<CycleCharacteristics, String>; 2],
+    /// The same with the channels' known transfer functions (`[sensors]`) undone:
+    /// readings corrected for gain and offset, the first harmonic for the
+    /// low-passes and delays (`K* = K*_raw H_position / H_force`).
+    pub corrected: [Result<CycleCharacteristics, String>; 2],
     /// The HIS model driven by the measured positions, per cylinder.
     pub model: [Result<CycleCharacteristics, String>; 2],
 }
@@ -59,6 +65,13 @@ pub struct Characterisation {
     /// Model forces for every row, `[left, right]` rod forces (N; `NaN` before the
     /// first measurement).
     pub model_force_n: Vec<[f64; 2]>,
+    /// When each row's feedback was measured on the device, `[left, right]` (loop
+    /// time, s), as the analysis and the model used it.
+    pub measured_at_s: Vec<[f64; 2]>,
+    /// How those times were found, per side.
+    pub time_source: [TimeSource; 2],
+    /// The channels' transfer functions the corrected figures undo.
+    pub sensors: Option<SensorResponses>,
 }
 
 /// A window of the program to analyse: rows whose `segment` is `segment` and whose
@@ -91,6 +104,8 @@ fn windows(program: &Program, dt_s: f64) -> Vec<Window> {
                     });
                 }
             }
+            // Analysed over whole periods by `report::multisine`.
+            Part::Multisine(_) => {}
             Part::Chirp(motion, c) => {
                 let (f0, f1) = c.freqs_hz();
                 let (lo, hi) = (f0.min(f1), f0.max(f1));
@@ -121,14 +136,19 @@ fn windows(program: &Program, dt_s: f64) -> Vec<Window> {
     out
 }
 
-/// Rows carrying a fresh measurement of `side`: its time of measurement advances
-/// (a row that reused the previous cycle's feedback adds nothing) and the values are
-/// finite.
-fn fresh(rows: &[Row], side: usize, force: impl Fn(usize) -> f64) -> Vec<usize> {
+/// Rows carrying a fresh measurement of `side`: its time of measurement
+/// (`times`, per row) advances (a row that reused the previous cycle's feedback
+/// adds nothing) and the values are finite.
+fn fresh(
+    rows: &[Row],
+    times: &[[f64; 2]],
+    side: usize,
+    force: impl Fn(usize) -> f64,
+) -> Vec<usize> {
     let mut out = Vec::with_capacity(rows.len());
     let mut last = f64::NEG_INFINITY;
     for (i, r) in rows.iter().enumerate() {
-        let t = measured_at_s(r, side);
+        let t = times[i][side];
         if t.is_finite()
             && t > last
             && r.measured.position_m()[side].is_finite()
@@ -141,35 +161,40 @@ fn fresh(rows: &[Row], side: usize, force: impl Fn(usize) -> f64) -> Vec<usize> 
     out
 }
 
-/// Runs the HIS model along the measured positions (at their times of measurement,
-/// velocities from central differences), one step per fresh measurement: the model's
-/// answer to the motion the unit really made. Rows without a fresh measurement hold
-/// the previous force, as the measurement does.
-pub fn model_forces(params: &HisParams, rows: &[Row]) -> Result<Vec<[f64; 2]>, String> {
+/// Runs the HIS model along the measured positions (at their times of measurement
+/// on the device, `times` per row; readings corrected for the position channels'
+/// gain and offset, `position`; velocities from central differences), one step per
+/// fresh measurement: the model's answer to the motion the unit really made. Rows
+/// without a fresh measurement hold the previous force, as the measurement does.
+pub fn model_forces(
+    params: &HisParams,
+    rows: &[Row],
+    times: &[[f64; 2]],
+    position: &[SensorResponse; 2],
+) -> Result<Vec<[f64; 2]>, String> {
     let mut model = HisModel::new(params).map_err(|e| e.to_string())?;
     let mut out = vec![[f64::NAN; 2]; rows.len()];
-    let idx = fresh(rows, 0, |i| rows[i].measured.position_m()[1]);
+    let idx = fresh(rows, times, 0, |i| rows[i].measured.position_m()[1]);
     if idx.is_empty() {
         return Ok(out);
     }
-    let t = |k: usize| measured_at_s(&rows[idx[k]], 0);
+    let t = |k: usize| times[idx[k]][0];
+    let z =
+        |k: usize, side: usize| position[side].true_value(rows[idx[k]].measured.position_m()[side]);
     let strokes_at = |k: usize| -> Strokes {
         // Central difference where both neighbours exist, one-sided at the ends.
         let (a, b) = (k.saturating_sub(1), (k + 1).min(idx.len() - 1));
         let span = t(b) - t(a);
         let v = |side: usize| {
             if span > 0.0 {
-                (rows[idx[b]].measured.position_m()[side]
-                    - rows[idx[a]].measured.position_m()[side])
-                    / span
+                (z(b, side) - z(a, side)) / span
             } else {
                 0.0
             }
         };
-        let r = &rows[idx[k]];
         Strokes {
-            z_l_m: r.measured.position_m()[0],
-            z_r_m: r.measured.position_m()[1],
+            z_l_m: z(k, 0),
+            z_r_m: z(k, 1),
             v_l_m_s: v(0),
             v_r_m_s: v(1),
         }
@@ -197,26 +222,20 @@ pub fn model_forces(params: &HisParams, rows: &[Row]) -> Result<Vec<[f64; 2]>, S
     Ok(out)
 }
 
-/// Characterises one cycle of one side from its fresh measurements (`time_side`: whose
-/// time of measurement to use).
+/// Characterises one cycle of one side from its fresh measurements (`times` per
+/// row; `time_side`: whose time of measurement to use; `position_m`, `force_n`: the
+/// values of a row).
 fn characterise(
     rows: &[Row],
+    times: &[[f64; 2]],
+    position_m: impl Fn(usize) -> f64,
     force_n: impl Fn(usize) -> f64,
-    side: usize,
     time_side: usize,
     freq_hz: f64,
 ) -> Result<CycleCharacteristics, String> {
-    let idx = fresh(rows, time_side, |i| {
-        force_n(i) + rows[i].measured.position_m()[side]
-    });
-    let t: Vec<f64> = idx
-        .iter()
-        .map(|&i| measured_at_s(&rows[i], time_side))
-        .collect();
-    let z: Vec<f64> = idx
-        .iter()
-        .map(|&i| rows[i].measured.position_m()[side])
-        .collect();
+    let idx = fresh(rows, times, time_side, |i| force_n(i) + position_m(i));
+    let t: Vec<f64> = idx.iter().map(|&i| times[i][time_side]).collect();
+    let z: Vec<f64> = idx.iter().map(|&i| position_m(i)).collect();
     let f: Vec<f64> = idx.iter().map(|&i| -force_n(i)).collect();
     // The analysis takes uneven sampling; a long gap would bias the first harmonic.
     let period_s = 1.0 / freq_hz;
@@ -232,15 +251,32 @@ fn characterise(
     characterise_cycle(&t, &z, &f, freq_hz).map_err(|e| e.to_string())
 }
 
-/// Characterises every complete motion and frequency of `program` found in `rows`,
-/// measured and as the model predicts it for the same measured motion.
+/// [`analyse_with`] the default `[sensors]` (the simulated device's as shipped).
 pub fn analyse(
     program: &Program,
     params: &HisParams,
     rows: &[Row],
     rate_hz: f64,
 ) -> Result<Characterisation, String> {
-    let model_force_n = model_forces(params, rows)?;
+    let sensors = SensorsSection::default()
+        .responses()
+        .map_err(|e| e.to_string())?;
+    analyse_with(program, params, rows, rate_hz, &sensors)
+}
+
+/// Characterises every complete motion and frequency of `program` found in `rows`,
+/// measured (raw, and corrected by the channels' transfer functions `sensors`) and
+/// as the model predicts it for the same measured motion, all at the times the
+/// values were measured on the device ([`measurement_times`]).
+pub fn analyse_with(
+    program: &Program,
+    params: &HisParams,
+    rows: &[Row],
+    rate_hz: f64,
+    sensors: &SensorResponses,
+) -> Result<Characterisation, String> {
+    let times = measurement_times(rows);
+    let model_force_n = model_forces(params, rows, &times.t_s, &sensors.position)?;
     let dt = 1.0 / rate_hz;
     let mut out = Characterisation::default();
     for w in windows(program, dt) {
@@ -276,18 +312,47 @@ pub fn analyse(
         }
         let range = sel[0]..sel[sel.len() - 1] + 1;
         let cyc = &rows[range.clone()];
+        let tt = &times.t_s[range.clone()];
         let mf = &model_force_n[range.clone()];
+        let z = |i: usize, s: usize| cyc[i].measured.position_m()[s];
+        let f = |i: usize, s: usize| cyc[i].measured.force_n()[s];
         let measured =
-            [0, 1].map(|s| characterise(cyc, |i| cyc[i].measured.force_n()[s], s, s, w.freq_hz));
-        let model = [0, 1].map(|s| characterise(cyc, |i| mf[i][s], s, 0, w.freq_hz));
+            [0, 1].map(|s| characterise(cyc, tt, |i| z(i, s), |i| f(i, s), s, w.freq_hz));
+        let corrected = [0, 1].map(|s| {
+            let (pos, force) = (&sensors.position[s], &sensors.force[s]);
+            characterise(
+                cyc,
+                tt,
+                |i| pos.true_value(z(i, s)),
+                |i| force.true_value(f(i, s)),
+                s,
+                w.freq_hz,
+            )
+            .map(|c| correct_cycle(&c, pos, force))
+        });
+        let model = [0, 1].map(|s| {
+            let pos = &sensors.position[s];
+            characterise(
+                cyc,
+                tt,
+                |i| pos.true_value(z(i, s)),
+                |i| mf[i][s],
+                0,
+                w.freq_hz,
+            )
+        });
         out.cycles.push(Analysed {
             motion: w.motion,
             freq_hz: w.freq_hz,
             rows: range,
             measured,
+            corrected,
             model,
         });
     }
     out.model_force_n = model_force_n;
+    out.measured_at_s = times.t_s;
+    out.time_source = times.source;
+    out.sensors = Some(*sensors);
     Ok(out)
 }

@@ -113,12 +113,21 @@ fn dynamic_stiffness(dir: &Path, ch: &Characterisation) -> anyhow::Result<()> {
                 let value =
                     |r: &Result<CycleCharacteristics, String>| r.as_ref().map_or(f64::NAN, pick);
                 series.push(Series {
-                    label: format!("{motion} measured"),
+                    label: format!("{motion} corrected"),
+                    x: x.clone(),
+                    y: cs.iter().map(|c| value(&c.corrected[side])).collect(),
+                    colour: Some(k),
+                    dashed: false,
+                    ..Default::default()
+                });
+                // Raw (sensor dynamics not undone): a thin line in the same colour.
+                series.push(Series {
+                    label: format!("{motion} raw"),
                     x: x.clone(),
                     y: cs.iter().map(|c| value(&c.measured[side])).collect(),
                     colour: Some(k),
                     dashed: false,
-                    ..Default::default()
+                    line_width_px: Some(1),
                 });
                 series.push(Series {
                     label: format!("{motion} model"),
@@ -140,7 +149,7 @@ fn dynamic_stiffness(dir: &Path, ch: &Characterisation) -> anyhow::Result<()> {
         .collect();
     write_png(
         &dir.join("dynamic_stiffness.png"),
-        "Dynamic stiffness of the left cylinder: measured (solid) and HIS model for the measured motion (dashed)",
+        "Dynamic stiffness of the left cylinder: measured, sensors corrected (solid), raw (thin) and HIS model for the measured motion (dashed)",
         &panels,
         2,
         1400,

@@ -21,6 +21,12 @@ struct SummaryRow {
     k_loss_n_per_m: f64,
     loss_angle_deg: f64,
     energy_per_cycle_j: f64,
+    corrected_amplitude_m: f64,
+    corrected_peak_force_n: f64,
+    corrected_k_storage_n_per_m: f64,
+    corrected_k_loss_n_per_m: f64,
+    corrected_loss_angle_deg: f64,
+    corrected_energy_per_cycle_j: f64,
     model_peak_force_n: f64,
     model_k_storage_n_per_m: f64,
     model_k_loss_n_per_m: f64,
@@ -33,6 +39,7 @@ struct SummaryRow {
 pub fn write_all(dir: &Path, r: &Report) -> anyhow::Result<()> {
     write_summary(&dir.join("summary.csv"), r)?;
     write_events(&dir.join("events.csv"), r)?;
+    super::multisine::write_csv(dir, r)?;
     let md = dir.join("report.md");
     std::fs::write(&md, markdown(r)).with_context(|| format!("cannot write {}", md.display()))?;
     Ok(())
@@ -44,7 +51,9 @@ fn write_summary(path: &Path, r: &Report) -> anyhow::Result<()> {
     for c in &r.characterisation.cycles {
         for (side, cylinder) in CYLINDERS.iter().enumerate() {
             let (m, m_err) = split(&c.measured[side]);
+            let (k, _) = split(&c.corrected[side]);
             let (p, p_err) = split(&c.model[side]);
+            // The corrected figures fail exactly when the raw ones do: one note.
             let note = [
                 m_err.map(|e| format!("measured: {e}")),
                 p_err.map(|e| format!("model: {e}")),
@@ -63,6 +72,12 @@ fn write_summary(path: &Path, r: &Report) -> anyhow::Result<()> {
                 k_loss_n_per_m: m.k_loss_n_per_m,
                 loss_angle_deg: m.loss_angle_deg,
                 energy_per_cycle_j: m.energy_per_cycle_j,
+                corrected_amplitude_m: k.amplitude_m,
+                corrected_peak_force_n: k.peak_force_n,
+                corrected_k_storage_n_per_m: k.k_storage_n_per_m,
+                corrected_k_loss_n_per_m: k.k_loss_n_per_m,
+                corrected_loss_angle_deg: k.loss_angle_deg,
+                corrected_energy_per_cycle_j: k.energy_per_cycle_j,
                 model_peak_force_n: p.peak_force_n,
                 model_k_storage_n_per_m: p.k_storage_n_per_m,
                 model_k_loss_n_per_m: p.k_loss_n_per_m,
@@ -132,40 +147,51 @@ pub fn markdown(r: &Report) -> String {
     let _ = writeln!(
         s,
         "\n## Characterisation\n\nFrom the measured positions and forces (applied force = minus the \
-         rod force the load cell reads), first harmonic over the last full-amplitude cycle of each \
-         frequency (for a chirp, one cycle around each analysis frequency). The model columns are the \
-         numerical HIS model driven by the same measured positions. All rows, both cylinders: \
+         rod force the load cell reads) at the times they were measured on the device, first \
+         harmonic over the last full-amplitude cycle of each frequency (for a chirp, one cycle \
+         around each analysis frequency). **Corrected** figures have the sensors' known dynamics \
+         (`[sensors]`) undone; raw ones are as read. The model columns are the numerical HIS model \
+         driven by the same measured positions. All rows, both cylinders, raw and corrected: \
          `summary.csv`; loops: `hysteresis.png`; against frequency: `dynamic_stiffness.png`.\n"
     );
     let _ = writeln!(
         s,
-        "| motion | freq Hz | cylinder | amplitude mm | peak kN | K' kN/mm (model) | K'' kN/mm (model) | loss angle deg (model) |"
+        "| motion | freq Hz | cylinder | amplitude mm | peak kN | K' kN/mm corrected (raw) [model] | K'' kN/mm corrected (raw) [model] | loss angle deg corrected (raw) [model] |"
     );
     let _ = writeln!(s, "|---|---:|---|---:|---:|---:|---:|---:|");
     for c in &r.characterisation.cycles {
         for (side, cylinder) in CYLINDERS.iter().enumerate() {
             let (m, _) = split(&c.measured[side]);
+            let (k, _) = split(&c.corrected[side]);
             let (p, _) = split(&c.model[side]);
             let _ = writeln!(
                 s,
-                "| {} | {:.3} | {} | {:.3} | {:.2} | {:.3} ({:.3}) | {:.3} ({:.3}) | {:.1} ({:.1}) |",
+                "| {} | {:.3} | {} | {:.3} | {:.2} | {:.3} ({:.3}) [{:.3}] | {:.3} ({:.3}) [{:.3}] | {:.1} ({:.1}) [{:.1}] |",
                 c.motion,
                 c.freq_hz,
                 cylinder,
-                m.amplitude_m * 1e3,
-                m.peak_force_n / 1e3,
+                k.amplitude_m * 1e3,
+                k.peak_force_n / 1e3,
+                k.k_storage_n_per_m / 1e6,
                 m.k_storage_n_per_m / 1e6,
                 p.k_storage_n_per_m / 1e6,
+                k.k_loss_n_per_m / 1e6,
                 m.k_loss_n_per_m / 1e6,
                 p.k_loss_n_per_m / 1e6,
+                k.loss_angle_deg,
                 m.loss_angle_deg,
                 p.loss_angle_deg
             );
         }
     }
+    s.push_str(&super::sensors::markdown(
+        r.characterisation.sensors.as_ref(),
+        &r.characterisation.time_source,
+    ));
     for m in &r.characterisation.missing {
         let _ = writeln!(s, "\n- {} {:.3} Hz: {}", m.motion, m.freq_hz, m.reason);
     }
+    s.push_str(&super::multisine::markdown(r));
     let t = &r.timing;
     let _ = writeln!(s, "\n## Loop timing\n");
     let _ = writeln!(s, "| | p50 us | p99 us | p99.9 us | max us |");

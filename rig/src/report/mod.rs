@@ -5,6 +5,8 @@
 pub mod analysis;
 mod figures;
 mod files;
+pub mod multisine;
+pub mod sensors;
 pub mod timing;
 
 use std::path::{Path, PathBuf};
@@ -28,6 +30,8 @@ pub struct Report {
     pub log: RunLog,
     /// Measured and predicted characterisation.
     pub characterisation: Characterisation,
+    /// The multisine parts of the program, analysed (empty without one).
+    pub multisine: Vec<multisine::MultisineResult>,
     /// Loop timing and communication counters.
     pub timing: TimingSummary,
     /// How the run ended (from its last event).
@@ -59,6 +63,7 @@ pub fn analyse_log(mcap: &Path, log: RunLog) -> anyhow::Result<Report> {
         }
     };
     let mut characterisation = Characterisation::default();
+    let mut multisine = Vec::new();
     if let Some(cfg) = cfg {
         let params = match log.meta("his", "toml").map(HisParams::from_toml_str) {
             Some(Ok(p)) => p,
@@ -71,10 +76,29 @@ pub fn analyse_log(mcap: &Path, log: RunLog) -> anyhow::Result<Report> {
             None => cfg.his,
         };
         match Program::from_section(&cfg.sweep) {
-            Ok(program) => match analysis::analyse(&program, &params, &log.rows, cfg.rig.rate_hz) {
-                Ok(c) => characterisation = c,
-                Err(e) => notes.push(format!("no model prediction: {e}")),
-            },
+            Ok(program) => {
+                // Validated with the config; a refusal here would be a bug, said.
+                let analysed =
+                    cfg.sensors
+                        .responses()
+                        .map_err(|e| e.to_string())
+                        .and_then(|sensors| {
+                            notes.extend(sensors::mismatch_note(&cfg, &sensors));
+                            analysis::analyse_with(
+                                &program,
+                                &params,
+                                &log.rows,
+                                cfg.rig.rate_hz,
+                                &sensors,
+                            )
+                        });
+                match analysed {
+                    Ok(c) => characterisation = c,
+                    Err(e) => notes.push(format!("no model prediction: {e}")),
+                }
+                multisine =
+                    multisine::analyse(&program, &log.rows, &characterisation, cfg.rig.rate_hz);
+            }
             Err(e) => notes.push(format!("the recorded program does not build ({e})")),
         }
     }
@@ -105,6 +129,7 @@ pub fn analyse_log(mcap: &Path, log: RunLog) -> anyhow::Result<Report> {
         source: mcap.to_path_buf(),
         log,
         characterisation,
+        multisine,
         timing,
         outcome,
         notes,
@@ -113,7 +138,8 @@ pub fn analyse_log(mcap: &Path, log: RunLog) -> anyhow::Result<Report> {
 
 /// Analyses `mcap` and writes the report files into `out` (created if needed):
 /// `summary.csv`, `events.csv`, `report.md`, `hysteresis.png`,
-/// `dynamic_stiffness.png`, `timing.png`.
+/// `dynamic_stiffness.png`, `timing.png` (and, with a multisine, `multisine.csv`
+/// and `multisine.png`).
 pub fn write(mcap: &Path, out: &Path) -> anyhow::Result<Report> {
     write_log(mcap, RunLog::read(mcap)?, out)
 }
@@ -125,6 +151,7 @@ pub fn write_log(mcap: &Path, log: RunLog, out: &Path) -> anyhow::Result<Report>
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", out.display()))?;
     files::write_all(out, &report)?;
     figures::write_all(out, &report.log, &report.characterisation)?;
+    multisine::write_figure(out, &report)?;
     Ok(report)
 }
 
@@ -144,14 +171,20 @@ pub fn print_summary(r: &Report) {
     print_events(r);
 }
 
-/// Prints the left cylinder's measured figures with the model's in brackets.
+/// Prints the left cylinder's corrected figures (sensor dynamics undone), the raw
+/// ones in brackets and the model's in square brackets.
 pub fn print_characterisation(r: &Report) {
     println!(
-        "{:<6} {:>8} {:>10} {:>18} {:>18} {:>16}",
-        "motion", "freq_hz", "peak_kN", "K'_kN/mm (model)", "K''_kN/mm (model)", "loss_deg (model)"
+        "{:<6} {:>8} {:>10} {:>27} {:>27} {:>21}",
+        "motion",
+        "freq_hz",
+        "peak_kN",
+        "K'_kN/mm corr (raw) [model]",
+        "K''_kN/mm corr (raw) [model]",
+        "loss_deg corr (raw) [model]"
     );
     for c in &r.characterisation.cycles {
-        let (Ok(m), p) = (&c.measured[0], &c.model[0]) else {
+        let (Ok(m), k, p) = (&c.measured[0], &c.corrected[0], &c.model[0]) else {
             println!(
                 "{:<6} {:>8.3}   (not characterised)",
                 c.motion.name(),
@@ -159,25 +192,30 @@ pub fn print_characterisation(r: &Report) {
             );
             continue;
         };
-        let pick = |f: fn(&hisrig_model::characterise::CycleCharacteristics) -> f64| {
-            p.as_ref().map_or(f64::NAN, f)
+        type Pick = fn(&hisrig_model::characterise::CycleCharacteristics) -> f64;
+        let of = |x: &Result<hisrig_model::characterise::CycleCharacteristics, String>, f: Pick| {
+            x.as_ref().map_or(f64::NAN, f)
         };
         println!(
-            "{:<6} {:>8.3} {:>10.3} {:>9.4} ({:>6.4}) {:>9.4} ({:>6.4}) {:>8.1} ({:>5.1})",
+            "{:<6} {:>8.3} {:>10.3} {:>8.4} ({:>7.4}) [{:>6.4}] {:>8.4} ({:>7.4}) [{:>6.4}] {:>6.1} ({:>5.1}) [{:>5.1}]",
             c.motion.name(),
             c.freq_hz,
             m.peak_force_n / 1e3,
+            of(k, |x| x.k_storage_n_per_m / 1e6),
             m.k_storage_n_per_m / 1e6,
-            pick(|x| x.k_storage_n_per_m / 1e6),
+            of(p, |x| x.k_storage_n_per_m / 1e6),
+            of(k, |x| x.k_loss_n_per_m / 1e6),
             m.k_loss_n_per_m / 1e6,
-            pick(|x| x.k_loss_n_per_m / 1e6),
+            of(p, |x| x.k_loss_n_per_m / 1e6),
+            of(k, |x| x.loss_angle_deg),
             m.loss_angle_deg,
-            pick(|x| x.loss_angle_deg),
+            of(p, |x| x.loss_angle_deg),
         );
     }
     for m in &r.characterisation.missing {
         println!("{:<6} {:>8.3}   {}", m.motion.name(), m.freq_hz, m.reason);
     }
+    multisine::print(r);
 }
 
 /// Prints the event count, the faults and the report's notes.

@@ -5,6 +5,7 @@
 
 mod hil;
 mod hpu;
+mod sensors;
 mod sweep;
 
 use std::path::Path;
@@ -18,6 +19,7 @@ use serde::{Deserialize, Serialize};
 
 pub use hil::{HilSection, Mapping};
 pub use hpu::HpuSection;
+pub use sensors::{ForceChannel, PositionChannel, SensorResponses, SensorsSection};
 pub use sweep::{max_freq_hz, SweepSection, MIN_SAMPLES_PER_CYCLE};
 
 /// The whole rig config.
@@ -40,6 +42,8 @@ pub struct RigConfig {
     pub hil: HilSection,
     /// The CANopen nodes, when `rig.device` is `canopen:IFACE` or `sim:canopen`.
     pub canopen: CanopenConfig,
+    /// The measurement channels' known dynamics, which the report corrects for.
+    pub sensors: SensorsSection,
 }
 
 /// `[rig]`.
@@ -131,6 +135,7 @@ impl RigConfig {
         self.canopen
             .validate()
             .map_err(|e| ConfigError(e.to_string()))?;
+        self.sensors.validate()?;
         if r.device.is_canopen() {
             let load =
                 hisrig_drivers::canopen::master::busload::canopen_busload(&self.canopen, r.rate_hz);

@@ -12,7 +12,8 @@ pub struct SweepSection {
     pub motion: String,
     /// Stroke amplitude (mm, peak).
     pub amplitude_mm: f64,
-    /// Stepped-sine frequencies (Hz), in order; ignored when a chirp is given.
+    /// Stepped-sine frequencies (Hz), in order; ignored when a chirp or a
+    /// multisine is given.
     pub freqs_hz: Vec<f64>,
     /// Full-amplitude cycles per frequency.
     pub cycles: u32,
@@ -20,6 +21,12 @@ pub struct SweepSection {
     pub fade_cycles: f64,
     /// A chirp instead of stepped sines: `"F0:F1:DURATION"` (Hz, Hz, s), logarithmic.
     pub chirp: Option<String>,
+    /// A multisine instead of stepped sines or a chirp: `"F0:F1:N:DURATION"` (Hz,
+    /// Hz, lines, s): N log-spaced lines with low-crest-factor phases, periodic
+    /// over DURATION (several whole periods, the first discarded by the report).
+    pub multisine: Option<String>,
+    /// RMS stroke of the multisine, all lines together (mm).
+    pub multisine_rms_mm: f64,
 }
 
 impl Default for SweepSection {
@@ -31,6 +38,8 @@ impl Default for SweepSection {
             cycles: 5,
             fade_cycles: 1.0,
             chirp: None,
+            multisine: None,
+            multisine_rms_mm: 2.0,
         }
     }
 }
@@ -50,6 +59,20 @@ impl SweepSection {
                 "sweep.amplitude_mm",
                 self.amplitude_mm,
                 "must be positive",
+            ));
+        }
+        if !(self.multisine_rms_mm.is_finite() && self.multisine_rms_mm > 0.0) {
+            return Err(bad(
+                "sweep.multisine_rms_mm",
+                self.multisine_rms_mm,
+                "must be positive",
+            ));
+        }
+        if let (Some(c), Some(m)) = (&self.chirp, &self.multisine) {
+            return Err(bad(
+                "sweep.multisine",
+                m,
+                &format!("cannot be given with sweep.chirp = {c}: one excitation at a time"),
             ));
         }
         Ok(())
@@ -76,6 +99,19 @@ impl SweepSection {
                 ))
             }
         };
+        if let Some(spec) = &self.multisine {
+            // Both ends of the band; a spec that does not parse is left to the
+            // program's own check, which names its format.
+            let ends: Vec<f64> = spec
+                .split(':')
+                .take(2)
+                .filter_map(|x| x.trim().parse().ok())
+                .collect();
+            for f in ends {
+                check("sweep.multisine (--multisine) frequency", f)?;
+            }
+            return Ok(());
+        }
         match &self.chirp {
             Some(spec) => {
                 let ends: Vec<f64> = spec

@@ -61,9 +61,91 @@ impl Row {
 }
 
 /// When the feedback of `side` used in the cycle of `r` was received (loop time,
-/// s): the instant its position and force belong to, give or take the bus latency.
+/// s): when the loop read it, which trails the instant its position and force
+/// belong to by the bus latency and by however long the loop took to read it (a
+/// stall of the loop, the phase between the device's and the loop's periods). The
+/// analysis uses [`measurement_times`].
 pub fn measured_at_s(r: &Row, side: usize) -> f64 {
     r.t_s() - r.measured.feedback_age_s()[side]
+}
+
+/// Where the measurement times of one side come from.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum TimeSource {
+    /// The device's own sample times (`sample_age_*_s`: CANopen's SYNC).
+    DeviceTimestamp,
+    /// The device's frame numbers and its fixed period, measured on the loop's
+    /// clock (s) from the frames received soonest after they were sent.
+    FrameNumbers {
+        /// The device's feedback period as fitted (s).
+        period_s: f64,
+    },
+    /// When the loop received the feedback (an older recording, or a device that
+    /// neither numbers nor dates it).
+    #[default]
+    ReceiveTime,
+}
+
+/// The instant each row's feedback was measured on the device, per side.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasurementTimes {
+    /// `[left, right]` per row (loop time, s; NaN where a row has no feedback).
+    pub t_s: Vec<[f64; 2]>,
+    /// How each side's times were found.
+    pub source: [TimeSource; 2],
+}
+
+/// When each row's feedback was measured on the device (loop time, s), per side:
+/// the device's own timestamp where it gives one; else its frame number on the
+/// sample clock fitted to the numbers and the receive times
+/// (`hisrig_model::sample_clock`: the device's fixed period, anchored by the
+/// frames that arrived soonest); else the receive time ([`measured_at_s`]). A
+/// stall of the loop delays when frames are read, not these times.
+pub fn measurement_times(rows: &[Row]) -> MeasurementTimes {
+    let mut t_s: Vec<[f64; 2]> = rows
+        .iter()
+        .map(|r| [measured_at_s(r, 0), measured_at_s(r, 1)])
+        .collect();
+    let mut source = [TimeSource::ReceiveTime; 2];
+    for side in 0..2 {
+        if rows
+            .iter()
+            .any(|r| r.measured.sample_age_s()[side].is_finite())
+        {
+            for (t, r) in t_s.iter_mut().zip(rows) {
+                let age = r.measured.sample_age_s()[side];
+                if age.is_finite() {
+                    t[side] = r.t_s() - age;
+                }
+            }
+            source[side] = TimeSource::DeviceTimestamp;
+            continue;
+        }
+        // One point per frame: the first row that used it (read soonest).
+        let (mut seq, mut received) = (Vec::new(), Vec::new());
+        let mut last = f64::NEG_INFINITY;
+        for r in rows {
+            let (k, rx) = (r.measured.feedback_seq()[side], measured_at_s(r, side));
+            if k.is_finite() && rx.is_finite() && k > last {
+                seq.push(k);
+                received.push(rx);
+                last = k;
+            }
+        }
+        let Ok(Some(clock)) = hisrig_model::sample_clock::fit(&seq, &received) else {
+            continue;
+        };
+        for (t, r) in t_s.iter_mut().zip(rows) {
+            let k = r.measured.feedback_seq()[side];
+            if k.is_finite() && t[side].is_finite() {
+                t[side] = clock.time_s(k);
+            }
+        }
+        source[side] = TimeSource::FrameNumbers {
+            period_s: clock.period_s,
+        };
+    }
+    MeasurementTimes { t_s, source }
 }
 
 /// A recording, read back.
@@ -238,5 +320,66 @@ impl RunLog {
             .get(record)
             .and_then(|m| m.get(key))
             .map(String::as_str)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rows of a loop at 1 kHz reading a device that samples frame k at k ms, just
+    /// before the loop's tick reads it; the loop stalls at cycle 50, waking 4.5 ms
+    /// late (reading frame 55 half a millisecond after its sample), and skips the
+    /// deadlines it missed, as the real loop does.
+    fn rows(seq: bool, sampled: bool) -> Vec<Row> {
+        let mut out = Vec::new();
+        for cycle in 0..100u64 {
+            let t = match cycle {
+                0..50 => (cycle + 1) as f64 * 1e-3,
+                50 => 55.5e-3,
+                _ => (cycle + 6) as f64 * 1e-3,
+            };
+            // The latest frame sampled by t.
+            let k = (t * 1e3 + 1e-9).floor();
+            let mut m = Measured::new(cycle, t, [k * 1e-6; 2], [0.0; 2], [0.0; 2], [0.0; 2]);
+            if seq {
+                m = m.with_feedback_seq([k; 2]);
+            }
+            if sampled {
+                m = m.with_sample_age_s([t - k * 1e-3; 2]);
+            }
+            let mut r = Row::unknown(cycle);
+            r.measured = m;
+            out.push(r);
+        }
+        out
+    }
+
+    #[test]
+    fn measurement_times_come_from_the_device_where_it_says() {
+        let times = measurement_times(&rows(true, false));
+        for source in times.source {
+            assert!(
+                matches!(source, TimeSource::FrameNumbers { period_s } if (period_s - 1e-3).abs() < 1e-12),
+                "{source:?}"
+            );
+        }
+        let r = rows(true, false);
+        for (row, t) in r.iter().zip(&times.t_s) {
+            let k = row.measured.feedback_seq()[0];
+            assert!((t[0] - k * 1e-3).abs() < 1e-9, "{} {}", row.cycle(), t[0]);
+        }
+        // The stalled tick's frame, read late, is dated by its number.
+        assert_eq!(r[50].measured.feedback_seq()[0], 55.0);
+        assert!((measured_at_s(&r[50], 0) - times.t_s[50][0] - 0.5e-3).abs() < 1e-9);
+
+        let times = measurement_times(&rows(true, true));
+        assert_eq!(times.source, [TimeSource::DeviceTimestamp; 2]);
+        assert!((times.t_s[50][1] - r[50].measured.feedback_seq()[1] * 1e-3).abs() < 1e-9);
+
+        let plain = rows(false, false);
+        let times = measurement_times(&plain);
+        assert_eq!(times.source, [TimeSource::ReceiveTime; 2]);
+        assert_eq!(times.t_s[50][0], measured_at_s(&plain[50], 0));
     }
 }

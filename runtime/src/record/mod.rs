@@ -248,7 +248,12 @@ impl<X: ProgramTopics> RecorderProducer<X> {
     /// producers faster than real time (simulation, replay), never for the real-time loop.
     /// False (and counted as dropped) only when the recorder thread has ended.
     pub fn push_wait(&mut self, s: &Sample<X>) -> bool {
-        push_waiting(&mut self.samples, *s, &self.shared.ended, &self.shared.dropped)
+        push_waiting(
+            &mut self.samples,
+            *s,
+            &self.shared.ended,
+            &self.shared.dropped,
+        )
     }
 
     /// Queues an event, waiting while the event queue is full, as

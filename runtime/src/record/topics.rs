@@ -313,6 +313,12 @@ pub struct Measured {
     /// time since the device sampled the right feedback, s
     #[serde(default = "nan", skip_serializing_if = "unknown")]
     pub sample_age_right_s: f64,
+    /// the device's number of the left feedback (hisrig CAN: its alive counter unwrapped, lost frames counted); with its fixed period it dates the sample; left out where the device does not number them
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub feedback_seq_left: f64,
+    /// the device's number of the right feedback
+    #[serde(default = "nan", skip_serializing_if = "unknown")]
+    pub feedback_seq_right: f64,
 }
 
 impl Topic for Measured {
@@ -346,6 +352,8 @@ impl Measured {
             tracking_error_right_m: setpoint_m[1] - position_m[1],
             sample_age_left_s: f64::NAN,
             sample_age_right_s: f64::NAN,
+            feedback_seq_left: f64::NAN,
+            feedback_seq_right: f64::NAN,
         }
     }
 
@@ -355,6 +363,25 @@ impl Measured {
         self.sample_age_left_s = age_s[0];
         self.sample_age_right_s = age_s[1];
         self
+    }
+
+    /// The same, with the device's number of each feedback (`[left, right]`; NaN
+    /// where the device does not number them; exact as a float up to 2^53).
+    pub fn with_feedback_seq(mut self, seq: [f64; 2]) -> Self {
+        self.feedback_seq_left = seq[0];
+        self.feedback_seq_right = seq[1];
+        self
+    }
+
+    /// The device's numbers of the feedback, `[left, right]` (NaN: not numbered).
+    pub fn feedback_seq(&self) -> [f64; 2] {
+        [self.feedback_seq_left, self.feedback_seq_right]
+    }
+
+    /// Times since the device sampled each feedback, `[left, right]` (s; NaN: the
+    /// device does not say).
+    pub fn sample_age_s(&self) -> [f64; 2] {
+        [self.sample_age_left_s, self.sample_age_right_s]
     }
 
     /// Positions, `[left, right]` (m).

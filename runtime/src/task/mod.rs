@@ -391,6 +391,7 @@ impl<P: TestProgram> Task for RigTask<P> {
         let sent_m = sent.map(|s| s.position_m);
         let (mut position_m, mut force_n, mut age_s, mut sample_age_s) =
             ([f64::NAN; 2], [f64::NAN; 2], [f64::NAN; 2], [f64::NAN; 2]);
+        let mut feedback_seq = [f64::NAN; 2];
         for i in 0..2 {
             if let Some(fb) = m.feedback[i] {
                 position_m[i] = fb.value.position_m.unwrap_or(f64::NAN);
@@ -398,6 +399,9 @@ impl<P: TestProgram> Task for RigTask<P> {
                 age_s[i] = now - fb.received_s;
                 if let Some(sampled) = fb.sampled_s {
                     sample_age_s[i] = now - sampled;
+                }
+                if let Some(seq) = fb.sequence {
+                    feedback_seq[i] = seq as f64;
                 }
             }
         }
@@ -431,7 +435,8 @@ impl<P: TestProgram> Task for RigTask<P> {
         let s = Sample {
             setpoint: Setpoint::new(cycle, now, requested, sent_m, sent.map(|s| s.velocity_m_s)),
             measured: Measured::new(cycle, now, position_m, force_n, age_s, sent_m)
-                .with_sample_age_s(sample_age_s),
+                .with_sample_age_s(sample_age_s)
+                .with_feedback_seq(feedback_seq),
             pressures: HisPressures::new(cycle, now, pressures_pa),
             state: RigState::new(
                 cycle,

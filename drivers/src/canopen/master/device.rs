@@ -400,6 +400,7 @@ impl<T: Transport> CanopenDevice<T> {
                     timestamp: SystemTime::UNIX_EPOCH
                         + std::time::Duration::from_secs_f64(self.bus_now_s.max(0.0)),
                     sampled_s: self.last_sync_s,
+                    sequence: None,
                 }),
                 _ => None,
             };
@@ -458,6 +459,7 @@ impl<T: Transport> CanopenDevice<T> {
                 timestamp: SystemTime::UNIX_EPOCH
                     + std::time::Duration::from_secs_f64(self.bus_now_s.max(0.0)),
                 sampled_s: self.last_sync_s,
+                sequence: None,
             });
         }
     }

@@ -1,6 +1,7 @@
 //! The sweep's excitation program: the motions one after the other, sampled at
 //! loop time, each knowing its own duration.
 
+use hisrig_model::multisine::{Multisine, MultisineDesign};
 use hisrig_model::signals::{Chirp, ChirpLaw, Excitation, Motion, SignalSample, SteppedSine};
 
 use hisrig_runtime::config::{ConfigError, SweepSection};
@@ -11,6 +12,8 @@ pub enum Part {
     Stepped(SteppedSine),
     /// A chirp.
     Chirp(Motion, Chirp),
+    /// A multisine (analysed by `report::multisine`, not per cycle).
+    Multisine(Multisine),
 }
 
 impl Part {
@@ -19,6 +22,7 @@ impl Part {
         match self {
             Part::Stepped(s) => s.motion(),
             Part::Chirp(m, _) => *m,
+            Part::Multisine(m) => m.motion(),
         }
     }
 
@@ -26,6 +30,7 @@ impl Part {
         match self {
             Part::Stepped(s) => s,
             Part::Chirp(_, c) => c,
+            Part::Multisine(m) => m,
         }
     }
 }
@@ -58,6 +63,10 @@ impl Program {
         let amplitude_m = s.amplitude_mm * 1e-3;
         let mut parts = Vec::new();
         for &m in motions {
+            if let Some(spec) = &s.multisine {
+                parts.push(Part::Multisine(multisine(m, spec, s)?));
+                continue;
+            }
             let part = match &s.chirp {
                 Some(spec) => {
                     let fields: Vec<&str> = spec.split(':').collect();
@@ -91,6 +100,15 @@ impl Program {
             parts.push(part);
         }
         Ok(Program { parts })
+    }
+
+    /// The multisine parts, with their index in the program (the recorded
+    /// segment of part `i` is `i * 1000`).
+    pub fn multisines(&self) -> impl Iterator<Item = (usize, &Multisine)> {
+        self.parts.iter().enumerate().filter_map(|(i, p)| match p {
+            Part::Multisine(m) => Some((i, m)),
+            _ => None,
+        })
     }
 
     /// Total duration (s).
@@ -135,4 +153,30 @@ impl Program {
         }
         (z, v, a)
     }
+}
+
+/// The multisine of `sweep.multisine = spec` in `motion`: `F0:F1:N:DURATION`, at
+/// `sweep.multisine_rms_mm`, faded in and out over `sweep.fade_cycles` periods of
+/// the lowest line (at most one period of the multisine).
+fn multisine(motion: Motion, spec: &str, s: &SweepSection) -> Result<Multisine, ConfigError> {
+    let fields: Vec<&str> = spec.split(':').map(str::trim).collect();
+    let format = || {
+        ConfigError(format!(
+            "sweep.multisine = {spec}: must be F0:F1:N:DURATION (Hz, Hz, lines, s), e.g. 0.5:8:8:10"
+        ))
+    };
+    if fields.len() != 4 {
+        return Err(format());
+    }
+    let num = |i: usize| fields[i].parse::<f64>().map_err(|_| format());
+    let (f0, f1, duration) = (num(0)?, num(1)?, num(3)?);
+    let lines: usize = fields[2].parse().map_err(|_| format())?;
+    let design = MultisineDesign::new(f0, f1, lines, duration, s.multisine_rms_mm * 1e-3)
+        .map_err(|e| ConfigError(format!("sweep.multisine = {spec}: {e}")))?;
+    let fade_s = (s.fade_cycles / f0).min(design.period_s());
+    Multisine::new(motion, design, fade_s).map_err(|e| {
+        ConfigError(format!(
+            "sweep.multisine = {spec} (with sweep.fade_cycles): {e}"
+        ))
+    })
 }
