@@ -1,8 +1,13 @@
-//! Multisine excitation and its analysis: log-spaced lines on exact bins of one
-//! period with Schroeder phases, and the complex stiffness at every line from the
-//! FFT of whole periods, with the noise and nonlinear distortion estimated as in
-//! the "best linear approximation" practice of system identification (Pintelon
-//! and Schoukens): the period-to-period spread gives the noise, the force at the
+//! Multisine excitation and its analysis. The one multisine design of the
+//! model: lines on exact bins of one period ([`MultisineDesign::from_bins`]: any
+//! bins, amplitude shape, phases and level; [`MultisineDesign::new`]: the
+//! sweep's log-spaced equal lines with refined Schroeder phases; the
+//! identification's interleaved, shaped lines in `identify::multisine`); the
+//! spectra of whole periods ([`period_spectra`], also read by the
+//! identification's line response); and the complex stiffness at every line
+//! from them, with the noise and nonlinear distortion estimated as in the "best
+//! linear approximation" practice of system identification (Pintelon and
+//! Schoukens): the period-to-period spread gives the noise, the force at the
 //! bins that were not excited gives the nonlinear distortion.
 //!
 //! The signal is periodic in its period `T`, every line an integer multiple of
@@ -25,11 +30,24 @@ pub const MIN_PERIODS: usize = 3;
 /// Most lines of a design.
 pub const MAX_LINES: usize = 100;
 
-fn invalid(field: &str, value: impl std::fmt::Display, reason: impl Into<String>) -> SignalError {
+pub(crate) fn invalid(
+    field: &str,
+    value: impl std::fmt::Display,
+    reason: impl Into<String>,
+) -> SignalError {
     SignalError::Invalid {
         field: field.into(),
         value: value.to_string(),
         reason: reason.into(),
+    }
+}
+
+/// `Ok` for a positive finite `value`, else the error naming `field`.
+fn positive(field: &str, value: f64) -> Result<(), SignalError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(field, value, "must be a positive finite number"))
     }
 }
 
@@ -66,6 +84,51 @@ pub struct Kinematics {
     pub a_m_s2: f64,
 }
 
+/// How the phases of a design's lines are chosen.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Phases {
+    /// Schroeder's phases for the lines' bins and amplitudes ([`schroeder_phases`]).
+    Schroeder,
+    /// Schroeder's phases refined by iterative clipping ([`refine_phases`]): the
+    /// lowest crest factor, for [`REFINE_ITERATIONS`] pairs of FFTs.
+    Refined,
+    /// One phase per line, lowest first, as given (rad).
+    Given(Vec<f64>),
+}
+
+/// What a design's amplitudes are scaled to (the shape's ratios kept).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Level {
+    /// The RMS stroke of the whole signal (m).
+    Rms {
+        /// RMS stroke (m).
+        rms_m: f64,
+    },
+    /// The largest |stroke| over `samples` equally spaced instants of a period
+    /// ([`MultisineDesign::stroke_table`]): the peak command of a loop running at
+    /// `samples` a period.
+    Peak {
+        /// Peak stroke (m).
+        peak_m: f64,
+        /// Instants a period, above twice the top bin.
+        samples: usize,
+    },
+}
+
+/// `count` log-spaced values from `lo` to `hi` (both included; `lo` alone for a
+/// count of 1): the targets the lines of a design are snapped to.
+pub fn log_spaced(lo: f64, hi: f64, count: usize) -> impl Iterator<Item = f64> {
+    let ratio = hi / lo;
+    (0..count).map(move |i| {
+        let x = if count > 1 {
+            i as f64 / (count - 1) as f64
+        } else {
+            0.0
+        };
+        lo * ratio.powf(x)
+    })
+}
+
 impl MultisineDesign {
     /// `lines` log-spaced lines from `f0_hz` to `f1_hz` over `duration_s` of whole
     /// periods, at `rms_m` RMS stroke in total.
@@ -76,7 +139,8 @@ impl MultisineDesign {
     /// bin of `1 / period`, then pushed up (or, at the top, down) to keep the bins
     /// distinct, so at the low end, where bins are coarse, lines sit on
     /// consecutive bins; every line lies within `[f0_hz, f1_hz]`. Equal
-    /// amplitudes, Schroeder phases refined by [`refine_phases`].
+    /// amplitudes, Schroeder phases refined by [`refine_phases`]
+    /// ([`Phases::Refined`] in [`MultisineDesign::from_bins`]).
     pub fn new(
         f0_hz: f64,
         f1_hz: f64,
@@ -90,9 +154,7 @@ impl MultisineDesign {
             ("duration_s", duration_s),
             ("rms_m", rms_m),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(field, v, "must be a positive finite number"));
-            }
+            positive(field, v)?;
         }
         if f1_hz <= f0_hz {
             return Err(invalid(
@@ -137,12 +199,8 @@ impl MultisineDesign {
                 ),
             ));
         }
-        let ratio = k1 as f64 / k0 as f64;
-        let mut bins: Vec<usize> = (0..lines)
-            .map(|i| {
-                let x = i as f64 / (lines - 1) as f64;
-                (k0 as f64 * ratio.powf(x)).round() as usize
-            })
+        let mut bins: Vec<usize> = log_spaced(k0 as f64, k1 as f64, lines)
+            .map(|k| k.round() as usize)
             .collect();
         for i in 1..lines {
             bins[i] = bins[i].max(bins[i - 1] + 1);
@@ -152,25 +210,120 @@ impl MultisineDesign {
         for i in (0..lines - 1).rev() {
             bins[i] = bins[i].min(bins[i + 1] - 1);
         }
-        let amplitude_m = rms_m * (2.0 / lines as f64).sqrt();
-        let amplitudes = vec![amplitude_m; lines];
-        let phases = refine_phases(&bins, &amplitudes, schroeder_phases(&bins, &amplitudes));
-        let lines = bins
-            .iter()
-            .zip(phases)
-            .map(|(&bin, phase_rad)| Line {
-                bin,
-                freq_hz: bin as f64 / period_s,
-                amplitude_m,
-                phase_rad,
-            })
-            .collect();
-        Ok(MultisineDesign {
+        MultisineDesign::from_bins(
+            period_s,
+            periods,
+            &bins,
+            &vec![1.0; lines],
+            Phases::Refined,
+            Level::Rms { rms_m },
+        )
+    }
+
+    /// Lines on `bins` (distinct, increasing, not DC) of a period of `period_s`,
+    /// `periods` of them in the record (1 where the user repeats the period
+    /// itself, as the identification program does), with amplitudes in the
+    /// ratios of `shape` (one positive number per line) scaled to `level`, and
+    /// `phases`.
+    pub fn from_bins(
+        period_s: f64,
+        periods: usize,
+        bins: &[usize],
+        shape: &[f64],
+        phases: Phases,
+        level: Level,
+    ) -> Result<MultisineDesign, SignalError> {
+        positive("period_s", period_s)?;
+        if periods == 0 {
+            return Err(invalid("periods", periods, "must be at least 1"));
+        }
+        if bins.is_empty() || bins[0] == 0 || bins.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(invalid(
+                "bins",
+                format!("{bins:?}"),
+                "must be at least one, distinct, increasing and above 0 (DC)",
+            ));
+        }
+        if shape.len() != bins.len() || !shape.iter().all(|a| a.is_finite() && *a > 0.0) {
+            return Err(invalid(
+                "shape",
+                format!("{shape:?}"),
+                format!(
+                    "must be {} positive finite numbers, one per line",
+                    bins.len()
+                ),
+            ));
+        }
+        if let Phases::Given(p) = &phases {
+            if p.len() != bins.len() || !p.iter().all(|p| p.is_finite()) {
+                return Err(invalid(
+                    "phases",
+                    format!("{p:?}"),
+                    format!("must be {} finite numbers, one per line", bins.len()),
+                ));
+            }
+        }
+        let top = bins[bins.len() - 1];
+        let (amplitudes, rms_m) = match level {
+            Level::Rms { rms_m } => {
+                positive("rms_m", rms_m)?;
+                // Each line's RMS is its amplitude / sqrt(2).
+                let scale = rms_m * (2.0 / shape.iter().map(|a| a * a).sum::<f64>()).sqrt();
+                (shape.iter().map(|a| a * scale).collect(), rms_m)
+            }
+            Level::Peak { peak_m, samples } => {
+                positive("peak_m", peak_m)?;
+                if samples <= 2 * top {
+                    return Err(invalid(
+                        "samples",
+                        samples,
+                        format!("must be above twice the top bin ({top})"),
+                    ));
+                }
+                // Scaled once the phases, and so the peak, are known.
+                (shape.to_vec(), f64::NAN)
+            }
+        };
+        let phases = match phases {
+            Phases::Schroeder => schroeder_phases(bins, &amplitudes),
+            Phases::Refined => {
+                refine_phases(bins, &amplitudes, schroeder_phases(bins, &amplitudes))
+            }
+            Phases::Given(p) => p,
+        };
+        let mut design = MultisineDesign {
             period_s,
             periods,
             rms_m,
-            lines,
-        })
+            lines: bins
+                .iter()
+                .zip(amplitudes)
+                .zip(phases)
+                .map(|((&bin, amplitude_m), phase_rad)| Line {
+                    bin,
+                    freq_hz: bin as f64 / period_s,
+                    amplitude_m,
+                    phase_rad,
+                })
+                .collect(),
+        };
+        if let Level::Peak { peak_m, samples } = level {
+            let peak = design
+                .stroke_table(samples)
+                .iter()
+                .fold(0.0, |p: f64, x| p.max(x.abs()));
+            for l in &mut design.lines {
+                l.amplitude_m *= peak_m / peak;
+            }
+            design.rms_m = (design
+                .lines
+                .iter()
+                .map(|l| l.amplitude_m.powi(2))
+                .sum::<f64>()
+                / 2.0)
+                .sqrt();
+        }
+        Ok(design)
     }
 
     /// The period (s).
@@ -217,16 +370,28 @@ impl MultisineDesign {
         k
     }
 
+    /// The stroke at the `samples` instants `m period / samples`, `m` from 0, of
+    /// one period: what a loop running at `samples` a period commands. Each
+    /// line's bin times `m` is reduced modulo `samples` in whole numbers first, so
+    /// the table is exactly periodic whatever the bin.
+    pub fn stroke_table(&self, samples: usize) -> Vec<f64> {
+        let mut x = vec![0.0; samples];
+        for l in &self.lines {
+            for (m, x) in x.iter_mut().enumerate() {
+                let turns = ((l.bin * m) % samples) as f64 / samples as f64;
+                *x += l.amplitude_m * (TAU * turns + l.phase_rad).cos();
+            }
+        }
+        x
+    }
+
     /// Largest |stroke| over one period divided by the RMS stroke, from
     /// `samples` instants of the period.
     pub fn crest_factor(&self, samples: usize) -> f64 {
-        let peak = (0..samples)
-            .map(|i| {
-                self.sample(i as f64 * self.period_s / samples as f64)
-                    .z_m
-                    .abs()
-            })
-            .fold(0.0, f64::max);
+        let peak = self
+            .stroke_table(samples)
+            .iter()
+            .fold(0.0, |p: f64, z| p.max(z.abs()));
         peak / self.rms_m
     }
 }
@@ -593,20 +758,9 @@ pub fn analyse(
     if let Some(i) = (0..z_m.len()).find(|&i| !(z_m[i].is_finite() && force_n[i].is_finite())) {
         return Err(MultisineError::NotFinite(i));
     }
-    let fft = FftPlanner::<f64>::new().plan_fft_forward(per_period);
-    let spectrum = |x: &[f64]| -> Vec<Complex64> {
-        let mut buf: Vec<Complex64> = x.iter().map(|&v| Complex64::new(v, 0.0)).collect();
-        fft.process(&mut buf);
-        buf.truncate(nyquist);
-        buf
-    };
     let used = periods - 1;
-    let zs: Vec<Vec<Complex64>> = (1..periods)
-        .map(|p| spectrum(&z_m[p * per_period..(p + 1) * per_period]))
-        .collect();
-    let fs: Vec<Vec<Complex64>> = (1..periods)
-        .map(|p| spectrum(&force_n[p * per_period..(p + 1) * per_period]))
-        .collect();
+    let zs = period_spectra(&z_m[per_period..], per_period);
+    let fs = period_spectra(&force_n[per_period..], per_period);
     let mean = |s: &[Vec<Complex64>], k: usize| -> Complex64 {
         s.iter().map(|v| v[k]).sum::<Complex64>() / used as f64
     };
@@ -685,6 +839,26 @@ pub fn analyse(
         noise_floor_rel: rms_over(&|_| true, &noise),
         // (the noise floor over every non-excited bin of the band)
     })
+}
+
+/// The FFT of every whole period of `x`, `samples_per_period` samples each
+/// from the start (a partial period at the end is left out), unscaled, bins 0
+/// to `samples_per_period / 2`: each line of a periodic signal, period by
+/// period, on its own bin with no window and no leakage. Shared by the
+/// multisine analysis here and the identification's line response.
+pub fn period_spectra(x: &[f64], samples_per_period: usize) -> Vec<Vec<Complex64>> {
+    if samples_per_period == 0 {
+        return Vec::new();
+    }
+    let fft = FftPlanner::<f64>::new().plan_fft_forward(samples_per_period);
+    x.chunks_exact(samples_per_period)
+        .map(|period| {
+            let mut buf: Vec<Complex64> = period.iter().map(|&v| Complex64::new(v, 0.0)).collect();
+            fft.process(&mut buf);
+            buf.truncate(samples_per_period / 2 + 1);
+            buf
+        })
+        .collect()
 }
 
 /// The nearest non-excited bins below and above `bin` (not DC), at most one on
@@ -913,6 +1087,149 @@ mod tests {
             assert!((b.amplitude_m / t.amplitude_m - 1.0).abs() < 1e-12);
             assert!((b.loss_angle_deg - t.loss_angle_deg).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn a_design_from_bins_keeps_the_shape_the_phases_and_the_level() {
+        let bins = [3, 5, 9];
+        let shape = [1.0, 0.5, 0.25];
+        let given = vec![0.3, -1.0, 2.0];
+        let d = MultisineDesign::from_bins(
+            2.0,
+            4,
+            &bins,
+            &shape,
+            Phases::Given(given.clone()),
+            Level::Rms { rms_m: 0.001 },
+        )
+        .unwrap();
+        assert_eq!((d.period_s(), d.periods(), d.rms_m()), (2.0, 4, 0.001));
+        // RMS of a sum of cosines on distinct bins: sqrt(sum a^2 / 2).
+        let a: Vec<f64> = d.lines().iter().map(|l| l.amplitude_m).collect();
+        let rms = (a.iter().map(|a| a * a).sum::<f64>() / 2.0).sqrt();
+        assert!((rms - 0.001).abs() < 1e-15);
+        for ((l, s), (&k, p)) in d.lines().iter().zip(shape).zip(bins.iter().zip(&given)) {
+            assert!((l.amplitude_m / a[0] - s).abs() < 1e-12);
+            assert_eq!((l.bin, l.phase_rad), (k, *p));
+            assert!((l.freq_hz - k as f64 / 2.0).abs() < 1e-12);
+        }
+        // Schroeder's phases for the scaled lines.
+        let s = MultisineDesign::from_bins(
+            2.0,
+            4,
+            &bins,
+            &shape,
+            Phases::Schroeder,
+            Level::Rms { rms_m: 0.001 },
+        )
+        .unwrap();
+        let p: Vec<f64> = s.lines().iter().map(|l| l.phase_rad).collect();
+        assert_eq!(p, schroeder_phases(&bins, &a));
+        // Zero phases peak at t = 0 with the sum of the amplitudes: scaled to the
+        // peak, a_i = peak shape_i / sum(shape).
+        let z = MultisineDesign::from_bins(
+            1.0,
+            1,
+            &bins,
+            &shape,
+            Phases::Given(vec![0.0; 3]),
+            Level::Peak {
+                peak_m: 0.002,
+                samples: 64,
+            },
+        )
+        .unwrap();
+        for (l, s) in z.lines().iter().zip(shape) {
+            assert!((l.amplitude_m - 0.002 * s / 1.75).abs() < 1e-15, "{l:?}");
+        }
+        let a: Vec<f64> = z.lines().iter().map(|l| l.amplitude_m).collect();
+        assert!((z.rms_m() - (a.iter().map(|a| a * a).sum::<f64>() / 2.0).sqrt()).abs() < 1e-18);
+        assert!((z.crest_factor(64) - 0.002 / z.rms_m()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_stroke_table_is_the_signal_at_its_instants_and_repeats() {
+        let d = design();
+        let n = 200;
+        let table = d.stroke_table(n);
+        for (m, x) in table.iter().enumerate() {
+            let t = m as f64 * d.period_s() / n as f64;
+            assert!((x - d.sample(t).z_m).abs() < 1e-15);
+            assert!((x - d.sample(t + 3.0 * d.period_s()).z_m).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn period_spectra_put_each_line_on_its_bin_period_by_period() {
+        // a cos(2 pi k m / N + phi) has a N / 2 e^(j phi) at bin k and nothing
+        // elsewhere below Nyquist; half a period at the end is left out.
+        let (n, k, a, phi) = (64, 5, 1.5, 0.7);
+        let x: Vec<f64> = (0..n * 5 / 2)
+            .map(|m| a * (TAU * ((k * m) % n) as f64 / n as f64 + phi).cos())
+            .collect();
+        let s = period_spectra(&x, n);
+        assert_eq!(s.len(), 2);
+        for p in &s {
+            assert_eq!(p.len(), n / 2 + 1);
+            for (b, v) in p.iter().enumerate() {
+                let want = if b == k {
+                    Complex64::from_polar(a * n as f64 / 2.0, phi)
+                } else {
+                    Complex64::new(0.0, 0.0)
+                };
+                assert!((v - want).norm() < 1e-12, "bin {b}: {v}");
+            }
+        }
+        assert!(period_spectra(&x, 0).is_empty());
+        assert!(period_spectra(&x[..10], n).is_empty());
+    }
+
+    #[test]
+    fn log_spacing_keeps_a_constant_ratio_between_the_ends() {
+        let v: Vec<f64> = log_spaced(2.0, 128.0, 7).collect();
+        assert_eq!(v.len(), 7);
+        for (i, v) in v.iter().enumerate() {
+            assert!((v - 2.0 * 2f64.powi(i as i32)).abs() < 1e-12, "{v}");
+        }
+        assert_eq!(log_spaced(3.0, 9.0, 1).collect::<Vec<_>>(), vec![3.0]);
+    }
+
+    #[test]
+    fn bad_lines_name_the_field() {
+        let d = |bins: &[usize], shape: &[f64], phases: Phases, level: Level| {
+            MultisineDesign::from_bins(1.0, 1, bins, shape, phases, level)
+                .unwrap_err()
+                .to_string()
+        };
+        let rms = Level::Rms { rms_m: 0.001 };
+        let e = d(&[3, 3], &[1.0, 1.0], Phases::Schroeder, rms);
+        assert!(e.starts_with("bins = [3, 3]"), "{e}");
+        let e = d(&[0, 3], &[1.0, 1.0], Phases::Schroeder, rms);
+        assert!(e.starts_with("bins = [0, 3]"), "{e}");
+        let e = d(&[1, 3], &[1.0], Phases::Schroeder, rms);
+        assert!(e.starts_with("shape = [1.0]"), "{e}");
+        let e = d(&[1, 3], &[1.0, 1.0], Phases::Given(vec![0.0]), rms);
+        assert!(e.starts_with("phases = [0.0]"), "{e}");
+        let peak = Level::Peak {
+            peak_m: 0.001,
+            samples: 6,
+        };
+        let e = d(&[1, 3], &[1.0, 1.0], Phases::Schroeder, peak);
+        assert!(
+            e.starts_with("samples = 6: must be above twice the top bin (3)"),
+            "{e}"
+        );
+        let e = d(
+            &[1, 3],
+            &[1.0, 1.0],
+            Phases::Schroeder,
+            Level::Rms { rms_m: -1.0 },
+        );
+        assert!(e.starts_with("rms_m = -1"), "{e}");
+        let e = MultisineDesign::from_bins(1.0, 0, &[1], &[1.0], Phases::Schroeder, rms)
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("periods = 0"), "{e}");
     }
 
     #[test]

@@ -1,10 +1,10 @@
 //! The frequency response of a periodic excitation, line by line: the FFT of
-//! each whole period of command and response, averaged over the periods as the
-//! H1 estimate, with the coherence of the periods.
-
-use rustfft::FftPlanner;
+//! each whole period of command and response
+//! ([`crate::multisine::period_spectra`], as the multisine analysis), averaged
+//! over the periods as the H1 estimate, with the coherence of the periods.
 
 use super::Complex;
+use crate::multisine::period_spectra;
 
 /// The response at one excited line.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,23 +35,10 @@ pub fn line_response(
     if n == 0 || u.len() != y.len() || u.len() < n || bins.iter().any(|&k| k == 0 || 2 * k >= n) {
         return None;
     }
-    let periods = u.len() / n;
-    let fft = FftPlanner::new().plan_fft_forward(n);
     let mut suy = vec![Complex::new(0.0, 0.0); bins.len()];
     let mut suu = vec![0.0; bins.len()];
     let mut syy = vec![0.0; bins.len()];
-    let mut bu = vec![Complex::new(0.0, 0.0); n];
-    let mut by = vec![Complex::new(0.0, 0.0); n];
-    for p in 0..periods {
-        let span = p * n..(p + 1) * n;
-        for (b, &x) in bu.iter_mut().zip(&u[span.clone()]) {
-            *b = Complex::new(x, 0.0);
-        }
-        for (b, &x) in by.iter_mut().zip(&y[span]) {
-            *b = Complex::new(x, 0.0);
-        }
-        fft.process(&mut bu);
-        fft.process(&mut by);
+    for (bu, by) in period_spectra(u, n).iter().zip(&period_spectra(y, n)) {
         for (i, &k) in bins.iter().enumerate() {
             suy[i] += by[k] * bu[k].conj();
             suu[i] += bu[k].norm_sqr();

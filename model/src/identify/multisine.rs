@@ -1,33 +1,13 @@
-//! The identification excitation: one period of a periodic multisine per
-//! actuator, with lines on whole FFT bins of the period, log-spaced over the
-//! band, Schroeder phases (a low crest factor), and the left and right
-//! actuators on interleaved lines, so each side's response is read on lines the
-//! other side does not excite.
+//! The identification excitation: one period of a periodic multisine
+//! ([`crate::multisine::MultisineDesign`]) per actuator, with lines on whole
+//! FFT bins of the period, log-spaced over the band, Schroeder phases (a low
+//! crest factor), and the left and right actuators on interleaved lines, so
+//! each side's response is read on lines the other side does not excite.
+//! What is particular to the identification is here: the choice and sharing
+//! out of the lines, their amplitude shape, and the scaling to a peak command.
 
-use std::f64::consts::{PI, TAU};
-
-/// Why an identification multisine cannot be built.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum MultisineError {
-    /// A parameter out of range: its name, value and what is allowed.
-    #[error("{key} = {value}: {allowed}")]
-    Invalid {
-        /// The parameter.
-        key: &'static str,
-        /// Its value as given.
-        value: String,
-        /// What is allowed.
-        allowed: String,
-    },
-}
-
-fn invalid(key: &'static str, value: impl std::fmt::Display, allowed: String) -> MultisineError {
-    MultisineError::Invalid {
-        key,
-        value: value.to_string(),
-        allowed,
-    }
-}
+use crate::multisine::{invalid, log_spaced, schroeder_phases, Level, MultisineDesign, Phases};
+use crate::signals::SignalError;
 
 /// Displacement amplitude of a line relative to the low-frequency ones: flat up
 /// to this corner (Hz), then falling as 1/f^2, i.e. equal acceleration per line
@@ -37,15 +17,23 @@ fn invalid(key: &'static str, value: impl std::fmt::Display, allowed: String) ->
 /// of a 0.5 mm multisine were under 1 um and the fitted f_n 2 % low).
 pub const ACCELERATION_CORNER_HZ: f64 = 50.0;
 
+/// Relative displacement amplitude of a line at `freq_hz`: flat below
+/// [`ACCELERATION_CORNER_HZ`], 1/f^2 above.
+pub fn line_shape(freq_hz: f64) -> f64 {
+    1.0 / (1.0 + (freq_hz / ACCELERATION_CORNER_HZ).powi(2))
+}
+
 /// One period of the identification multisine of both actuators.
 #[derive(Debug, Clone, PartialEq)]
 pub struct IdentMultisine {
     rate_hz: f64,
     /// Samples per period.
     period_samples: usize,
-    /// Excited FFT bins per side `[left, right]`, increasing.
+    /// Each side's design `[left, right]`, one period.
+    designs: [MultisineDesign; 2],
+    /// Excited FFT bins per side `[left, right]`, increasing (the designs' bins).
     bins: [Vec<usize>; 2],
-    /// One period of each side's signal, peak |x| = `amplitude_m`.
+    /// One period of each side's signal at the loop's samples, peak |x| = `amplitude_m`.
     table: Vec<[f64; 2]>,
 }
 
@@ -61,9 +49,9 @@ impl IdentMultisine {
         f1_hz: f64,
         lines: usize,
         amplitude_m: f64,
-    ) -> Result<IdentMultisine, MultisineError> {
+    ) -> Result<IdentMultisine, SignalError> {
         if !(rate_hz.is_finite() && rate_hz > 0.0) {
-            return Err(invalid("rate_hz", rate_hz, "must be positive".into()));
+            return Err(invalid("rate_hz", rate_hz, "must be positive"));
         }
         if !(period_s.is_finite() && period_s * rate_hz >= 64.0 && period_s <= 100.0) {
             return Err(invalid(
@@ -92,20 +80,17 @@ impl IdentMultisine {
             ));
         }
         if !(4..=2000).contains(&lines) {
-            return Err(invalid("lines", lines, "must be in [4, 2000]".into()));
+            return Err(invalid("lines", lines, "must be in [4, 2000]"));
         }
         if !(amplitude_m.is_finite() && amplitude_m > 0.0 && amplitude_m <= 0.065) {
             return Err(invalid(
                 "amplitude_m",
                 amplitude_m,
-                "must be in (0, 0.065] m".into(),
+                "must be in (0, 0.065] m",
             ));
         }
-        let mut all: Vec<usize> = (0..lines)
-            .map(|i| {
-                let f = f0_hz * (f1_hz / f0_hz).powf(i as f64 / (lines - 1) as f64);
-                ((f / df).round() as usize).max(1)
-            })
+        let mut all: Vec<usize> = log_spaced(f0_hz, f1_hz, lines)
+            .map(|f| ((f / df).round() as usize).max(1))
             .collect();
         all.dedup();
         if all.len() < 4 {
@@ -122,32 +107,36 @@ impl IdentMultisine {
         for (i, &k) in all.iter().enumerate() {
             bins[i % 2].push(k);
         }
-        let mut table = vec![[0.0; 2]; n];
-        for (side, ks) in bins.iter().enumerate() {
-            let count = ks.len() as f64;
-            for (i, &k) in ks.iter().enumerate() {
-                let f = k as f64 * df;
-                let a = 1.0 / (1.0 + (f / ACCELERATION_CORNER_HZ).powi(2));
-                // Schroeder's phases for a flat spectrum; low enough a crest
-                // factor for the shaped one too.
-                let j = (i + 1) as f64;
-                let phase = -PI * j * (j - 1.0) / count;
-                for (m, row) in table.iter_mut().enumerate() {
-                    // The bin index times the sample index, reduced first: exact phase.
-                    let turns = ((k * m) % n) as f64 / n as f64;
-                    row[side] += a * (TAU * turns + phase).cos();
-                }
-            }
-            let peak = table.iter().map(|r| r[side].abs()).fold(0.0, f64::max);
-            for row in &mut table {
-                row[side] *= amplitude_m / peak;
-            }
-        }
+        let design = |ks: &[usize]| {
+            let shape: Vec<f64> = ks.iter().map(|&k| line_shape(k as f64 * df)).collect();
+            // Schroeder's classic phases, by line index as for equal consecutive
+            // lines: the excitation identify was validated with. On these sparse,
+            // shaped lines they leave a crest factor near 3.4; the phases for the
+            // actual bins and shape (Phases::Schroeder) give about 2.5, refined
+            // (Phases::Refined) about 1.8, for more RMS at the same peak.
+            let index: Vec<usize> = (1..=ks.len()).collect();
+            let phases = schroeder_phases(&index, &vec![1.0; ks.len()]);
+            // One period: the program repeats it.
+            MultisineDesign::from_bins(
+                n as f64 / rate_hz,
+                1,
+                ks,
+                &shape,
+                Phases::Given(phases),
+                Level::Peak {
+                    peak_m: amplitude_m,
+                    samples: n,
+                },
+            )
+        };
+        let designs = [design(&bins[0])?, design(&bins[1])?];
+        let [left, right] = [0, 1].map(|s| designs[s].stroke_table(n));
         Ok(IdentMultisine {
             rate_hz,
             period_samples: n,
+            table: left.into_iter().zip(right).map(|(l, r)| [l, r]).collect(),
+            designs,
             bins,
-            table,
         })
     }
 
@@ -169,6 +158,11 @@ impl IdentMultisine {
     /// The excited FFT bins of `side` (0 left, 1 right).
     pub fn bins(&self, side: usize) -> &[usize] {
         &self.bins[side.min(1)]
+    }
+
+    /// The design of `side` (0 left, 1 right): its lines, amplitudes and phases.
+    pub fn design(&self, side: usize) -> &MultisineDesign {
+        &self.designs[side.min(1)]
     }
 
     /// Sample `m` of the periodic signal (any `m`: it repeats), `[left, right]` (m).
@@ -213,6 +207,28 @@ mod tests {
             for (k, v) in x.iter().enumerate().take(n / 2).skip(1) {
                 let excited = s.bins(side).contains(&k);
                 assert_eq!(v.norm() > 1e-9, excited, "side {side} bin {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn each_side_is_a_shared_design_shaped_flat_then_as_one_over_f_squared() {
+        let s = IdentMultisine::new(1000.0, 1.0, 2.0, 120.0, 40, 5e-4).unwrap();
+        for side in 0..2 {
+            let d = s.design(side);
+            assert_eq!(d.period_s(), s.period_s());
+            let l = d.lines();
+            let bins: Vec<usize> = l.iter().map(|l| l.bin).collect();
+            assert_eq!(bins, s.bins(side));
+            for x in l {
+                // 1 / (1 + (f / 50)^2) relative to the first line's.
+                let want =
+                    (1.0 + (l[0].freq_hz / 50.0).powi(2)) / (1.0 + (x.freq_hz / 50.0).powi(2));
+                assert!((x.amplitude_m / l[0].amplitude_m - want).abs() < 1e-12);
+            }
+            for m in 0..1000 {
+                let t = m as f64 / 1000.0;
+                assert!((s.sample(m)[side] - d.sample(t).z_m).abs() < 1e-15);
             }
         }
     }
