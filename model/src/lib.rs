@@ -7,6 +7,7 @@
 pub mod characterise;
 pub mod comfort;
 pub mod compensation;
+pub mod force_velocity;
 pub mod his;
 pub mod identify;
 pub mod multisine;

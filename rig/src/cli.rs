@@ -36,7 +36,7 @@ enum Command {
     /// Exit codes: 0 completed, 1 error, 2 bad input (nothing moved), 3 interrupted
     /// (safe stop done), 4 fault (safe stop done), 5 e-stop, 6 pre-run checks failed
     /// (nothing moved).
-    Sweep(sweep::Args),
+    Sweep(Box<sweep::Args>),
     /// Hardware-in-the-loop co-simulation: the vehicle model runs in the real-time
     /// loop, one wheelset's HIS is the prototype on the rig (its measured forces go
     /// into the model, the model's strokes to its actuators, delay-compensated);

@@ -696,7 +696,8 @@ fn tick_count<DB: DrawingBackend>(
 
 /// A legend: its entries and box size in pixels.
 struct Legend {
-    entries: Vec<(String, RGBColor, bool)>,
+    /// Label, colour, dashed, line width (px).
+    entries: Vec<(String, RGBColor, bool, u32)>,
     width: i32,
     height: i32,
     row_height: i32,
@@ -725,12 +726,13 @@ impl Legend {
                     fit_text(area, s.label.trim(), style, max_text_width),
                     colour,
                     dashed,
+                    s.line_width_px.unwrap_or(LINE_WIDTH),
                 )
             })
             .collect();
         let text_width = entries
             .iter()
-            .map(|(label, _, _)| text_size(area, label, style).0)
+            .map(|(label, ..)| text_size(area, label, style).0)
             .max()
             .unwrap_or(0);
         let (pad, sample, gap) = (fonts.px(8.0), fonts.px(30.0), fonts.px(8.0));
@@ -762,12 +764,13 @@ impl Legend {
             .map_err(text)?;
         area.draw(&Rectangle::new([origin, corner], LEGEND_BORDER_COLOUR))
             .map_err(text)?;
-        let line_style = |colour: RGBColor| ShapeStyle {
+        // Each entry drawn as its series is (a thin line in the plot, a thin one here).
+        let line_style = |colour: RGBColor, width: u32| ShapeStyle {
             color: colour.to_rgba(),
             filled: false,
-            stroke_width: LINE_WIDTH,
+            stroke_width: width,
         };
-        for (row, (label, colour, dashed)) in (0..).zip(&self.entries) {
+        for (row, (label, colour, dashed, width)) in (0..).zip(&self.entries) {
             let yc = y0 + self.pad + row * self.row_height + self.row_height / 2;
             let xs = x0 + self.pad;
             let xe = xs + self.sample;
@@ -776,14 +779,14 @@ impl Legend {
                 for (a, b) in [(xs, xs + third), (xe - third, xe)] {
                     area.draw(&PathElement::new(
                         vec![(a, yc), (b, yc)],
-                        line_style(*colour),
+                        line_style(*colour, *width),
                     ))
                     .map_err(text)?;
                 }
             } else {
                 area.draw(&PathElement::new(
                     vec![(xs, yc), (xe, yc)],
-                    line_style(*colour),
+                    line_style(*colour, *width),
                 ))
                 .map_err(text)?;
             }

@@ -97,9 +97,12 @@ fn measured_stiffness_is_the_model_seen_through_the_load_cell() {
     assert_eq!(
         header,
         [
+            "test",
+            "kind",
             "motion",
             "freq_hz",
             "cylinder",
+            "nominal_amplitude_m",
             "amplitude_m",
             "peak_force_n",
             "k_storage_n_per_m",

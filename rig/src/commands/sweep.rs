@@ -7,7 +7,10 @@ use std::sync::atomic::Ordering;
 
 use clap::Args as ClapArgs;
 use hisrig_drivers::hpu::HpuSnapshot;
-use hisrig_runtime::config::RigConfig;
+use hisrig_model::his::{HisModel, MIN_RESIDUAL_VOLUME_FRACTION};
+use hisrig_model::signals::Motion;
+use hisrig_model::Strokes;
+use hisrig_runtime::config::{PlanFile, RigConfig};
 use hisrig_runtime::record::topics;
 use hisrig_runtime::session::{Session, SessionOptions};
 use hisrig_runtime::synthetic;
@@ -58,6 +61,46 @@ pub struct Args {
     /// RMS stroke of the multisine, all lines together (mm) [default: 2].
     #[arg(long, value_name = "MM")]
     pub multisine_rms_mm: Option<f64>,
+    /// Run the stepped sine at each of these amplitudes in turn, comma-separated
+    /// (mm, peak), for the amplitude dependence of K' and K''
+    /// (amplitude_dependence.png); replaces --amplitude-mm for the stepped sine.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "LIST",
+        conflicts_with_all = ["chirp", "multisine"]
+    )]
+    pub amplitudes_mm: Option<Vec<f64>>,
+    /// stiffness (the stepped sine, chirp or multisine) or fv: the force-velocity
+    /// test, sinusoids reaching each of --fv-velocities (fv.csv,
+    /// force_velocity.png, fv_loops.png) [default: stiffness].
+    #[arg(long, value_name = "stiffness|fv")]
+    pub test: Option<String>,
+    /// How the force-velocity test reaches its velocities: freq (constant
+    /// --fv-amplitude-mm, rising frequency) or amp (constant --fv-freq-hz,
+    /// rising amplitude) [default: freq].
+    #[arg(long, value_name = "freq|amp")]
+    pub fv_mode: Option<String>,
+    /// Target peak velocities of the force-velocity test, comma-separated (m/s)
+    /// [default: 0.01,0.02,0.05,0.1,0.15,0.2].
+    #[arg(long, value_delimiter = ',', value_name = "LIST")]
+    pub fv_velocities: Option<Vec<f64>>,
+    /// Stroke amplitude of the force-velocity test in freq mode (mm, peak) [default: 5].
+    #[arg(long, value_name = "MM")]
+    pub fv_amplitude_mm: Option<f64>,
+    /// Frequency of the force-velocity test in amp mode (Hz) [default: 4].
+    #[arg(long, value_name = "HZ")]
+    pub fv_freq_hz: Option<f64>,
+    /// A test plan: named tests ([[test]] tables: stepped, chirp, multisine, fv,
+    /// rest) run one after the other in one run folder, each reported in its own
+    /// section (see rig/plan.example.toml); the other excitation options are
+    /// then refused, the config's [sweep] gives the keys a test leaves out.
+    #[arg(
+        long,
+        value_name = "PLAN.toml",
+        conflicts_with_all = ["freqs", "chirp", "multisine", "amplitudes_mm", "test"]
+    )]
+    pub plan: Option<PathBuf>,
     /// Full-amplitude cycles per frequency [default: 5].
     #[arg(long, value_name = "N")]
     pub cycles: Option<u32>,
@@ -101,8 +144,34 @@ pub fn effective_config(args: &Args) -> Result<RigConfig, CommandError> {
     if let Some(r) = args.multisine_rms_mm {
         cfg.sweep.multisine_rms_mm = r;
     }
+    if let Some(a) = &args.amplitudes_mm {
+        cfg.sweep.amplitudes_mm = a.clone();
+    }
+    if let Some(t) = &args.test {
+        cfg.sweep.test = t.clone();
+    }
+    if let Some(m) = &args.fv_mode {
+        cfg.sweep.fv_mode = m.clone();
+    }
+    if let Some(v) = &args.fv_velocities {
+        cfg.sweep.fv_velocities_m_s = v.clone();
+    }
+    if let Some(a) = args.fv_amplitude_mm {
+        cfg.sweep.fv_amplitude_mm = a;
+    }
+    if let Some(f) = args.fv_freq_hz {
+        cfg.sweep.fv_freq_hz = f;
+    }
     if let Some(n) = args.cycles {
         cfg.sweep.cycles = n;
+    }
+    if let Some(path) = &args.plan {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            CommandError::Usage(format!("--plan {}: cannot read: {e}", path.display()))
+        })?;
+        let plan = PlanFile::from_toml_str(&text)
+            .map_err(|e| CommandError::Usage(format!("--plan {}: {}", path.display(), e.0)))?;
+        cfg.sweep.plan = plan.test;
     }
     if let Some(r) = args.rate_hz {
         cfg.rig.rate_hz = r;
@@ -115,20 +184,95 @@ pub fn effective_config(args: &Args) -> Result<RigConfig, CommandError> {
     Ok(cfg)
 }
 
-/// Checks the program against the safety envelope before anything moves.
+/// Checks the program against the safety envelope, and its stepped sines against
+/// the unit's stroke, before anything moves; a refusal names the test, the motion,
+/// amplitude and frequency, and the limit.
 fn check_program(cfg: &RigConfig, program: &Program) -> Result<(), CommandError> {
-    let (z, v, a) = program.extremes(cfg.rig.rate_hz);
-    for (side, l) in [("left", &cfg.safety.left), ("right", &cfg.safety.right)] {
-        let checks = [
-            ("stroke_m", z, l.stroke_m, "m"),
-            ("velocity_m_s", v, l.velocity_m_s, "m/s"),
-            ("acceleration_m_s2", a, l.acceleration_m_s2, "m/s^2"),
-        ];
-        for (key, need, limit, unit) in checks {
-            if need > limit {
+    for e in program.extremes_by_segment(cfg.rig.rate_hz) {
+        for (side, l) in [("left", &cfg.safety.left), ("right", &cfg.safety.right)] {
+            let checks = [
+                ("stroke_m", e.stroke_m, l.stroke_m, "m"),
+                ("velocity_m_s", e.velocity_m_s, l.velocity_m_s, "m/s"),
+                (
+                    "acceleration_m_s2",
+                    e.acceleration_m_s2,
+                    l.acceleration_m_s2,
+                    "m/s^2",
+                ),
+            ];
+            for (key, (need, freq_hz), limit, unit) in checks {
+                if need > limit {
+                    return Err(CommandError::Usage(format!(
+                        "{} needs {need:.4} {unit} but safety.{side}.{key} = {limit}: lower the \
+                         amplitude (sweep.multisine_rms_mm for a multisine, the velocities or \
+                         the amplitude of an fv test) or the frequency, or raise the limit \
+                         (nothing moved)",
+                        program.describe(e.part, e.segment, freq_hz)
+                    )));
+                }
+            }
+        }
+    }
+    check_predicted_force(cfg, program)?;
+    // The unit: a chamber must keep its residual volume, and in roll the expanding
+    // side's accumulator its oil.
+    let his = &cfg.his;
+    let chamber_m = his.chamber_stroke_capacity_m() * (1.0 - MIN_RESIDUAL_VOLUME_FRACTION);
+    let roll_m = his.roll_stroke_capacity_m();
+    for (i, part) in program.parts.iter().enumerate() {
+        let crate::programs::sweep::excitation::Part::Stepped(s) = part else {
+            continue;
+        };
+        let a = s.amplitude_m();
+        let (limit, what) = match s.motion() {
+            Motion::Roll if roll_m < chamber_m => {
+                (roll_m, "his: roll stroke capacity (the accumulator's oil)")
+            }
+            _ => (
+                chamber_m,
+                "his: chamber stroke capacity (keeping its residual volume)",
+            ),
+        };
+        if a > limit {
+            let f = s.segments().first().map_or(f64::NAN, |g| g.freq_hz);
+            return Err(CommandError::Usage(format!(
+                "{} needs a {:.2} mm stroke but the unit allows {:.2} mm ({what}): lower the \
+                 amplitude (nothing moved)",
+                program.describe(i, 0, f),
+                a * 1e3,
+                limit * 1e3
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Runs the HIS model (`[his]`: the simulated device's unit, the report's model)
+/// along the program at the loop rate and refuses a segment whose predicted force
+/// goes beyond a side's `safety.*.force_n`, the limit that would stop the run.
+fn check_predicted_force(cfg: &RigConfig, program: &Program) -> Result<(), CommandError> {
+    let mut model = HisModel::new(&cfg.his).map_err(|e| CommandError::Usage(e.to_string()))?;
+    let dt = 1.0 / cfg.rig.rate_hz;
+    let n = (program.duration_s() * cfg.rig.rate_hz).ceil() as usize;
+    model.reset_at(Strokes::REST);
+    for k in 1..=n {
+        let Some(s) = program.sample(k as f64 * dt) else {
+            break;
+        };
+        let o = model.step(s.signal.strokes, dt);
+        for (side, f, l) in [
+            ("left", o.f_l_n, &cfg.safety.left),
+            ("right", o.f_r_n, &cfg.safety.right),
+        ] {
+            if f.abs() > l.force_n {
                 return Err(CommandError::Usage(format!(
-                    "the sweep needs {need:.4} {unit} but safety.{side}.{key} = {limit}: lower sweep.amplitude_mm \
-                     (sweep.multisine_rms_mm for a multisine) or the highest frequency, or raise the limit (nothing moved)"
+                    "{}: the HIS model ([his]) predicts {:.1} kN at {:.2} s, beyond \
+                     safety.{side}.force_n = {}: lower the amplitude or the frequency, or \
+                     raise the limit (nothing moved)",
+                    program.describe(s.part, s.signal.segment, s.signal.freq_hz),
+                    f.abs() / 1e3,
+                    s.signal.segment_t_s,
+                    l.force_n
                 )));
             }
         }

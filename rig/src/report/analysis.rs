@@ -3,13 +3,14 @@
 //! measured motion.
 
 use hisrig_model::characterise::{characterise_cycle, CycleCharacteristics};
+use hisrig_model::force_velocity::{fv_point, fv_point_corrected, FvPoint};
 use hisrig_model::his::{HisModel, HisParams};
 use hisrig_model::sensors::{correct_cycle, SensorResponse};
 use hisrig_model::signals::Motion;
 use hisrig_model::Strokes;
 
 use crate::programs::sweep::excitation::{Part, Program};
-use hisrig_runtime::config::{SensorResponses, SensorsSection};
+use hisrig_runtime::config::{SensorResponses, SensorsSection, TestKind};
 use hisrig_runtime::record::log::{measurement_times, Row, TimeSource};
 
 /// Analysis points per octave of a chirp.
@@ -27,10 +28,18 @@ pub const CYLINDERS: [&str; 2] = ["left", "right"];
 /// One analysed cycle of one motion and frequency.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Analysed {
+    /// Index of the program's part (one amplitude of one motion of one test).
+    pub part: usize,
+    /// The test it belongs to (a plan's name, or the kind's).
+    pub test: String,
+    /// What kind of test.
+    pub kind: TestKind,
     /// Roll or heave.
     pub motion: Motion,
     /// Frequency (Hz).
     pub freq_hz: f64,
+    /// The stroke amplitude the program asked (m, peak; for a chirp its amplitude).
+    pub nominal_amplitude_m: f64,
     /// Rows of the analysed cycle (indices into the log's rows).
     pub rows: std::ops::Range<usize>,
     /// Measured, per cylinder `[left, right]` (applied force = minus the rod force),
@@ -42,11 +51,29 @@ pub struct Analysed {
     pub corrected: [Result<CycleCharacteristics, String>; 2],
     /// The HIS model driven by the measured positions, per cylinder.
     pub model: [Result<CycleCharacteristics, String>; 2],
+    /// The force-velocity figures of the same cycle (force-velocity tests only).
+    pub fv: Option<FvFigures>,
+}
+
+/// The force-velocity point of one analysed cycle, per cylinder `[left, right]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FvFigures {
+    /// The peak velocity the program aimed at, `2 pi f A` (m/s).
+    pub target_velocity_m_s: f64,
+    /// From the readings as they are.
+    pub measured: [Result<FvPoint, String>; 2],
+    /// Gain and offset undone, and the channels' dynamics at the cycle's
+    /// frequency (phase lags as time shifts, dynamic gains).
+    pub corrected: [Result<FvPoint, String>; 2],
+    /// The HIS model driven by the measured positions.
+    pub model: [Result<FvPoint, String>; 2],
 }
 
 /// A motion and frequency of the program that the recording does not cover.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Missing {
+    /// The test it belongs to.
+    pub test: String,
     /// Roll or heave.
     pub motion: Motion,
     /// Frequency (Hz).
@@ -77,8 +104,10 @@ pub struct Characterisation {
 /// A window of the program to analyse: rows whose `segment` is `segment` and whose
 /// segment time lies in `[from_s, to_s]`.
 struct Window {
+    part: usize,
     motion: Motion,
     freq_hz: f64,
+    amplitude_m: f64,
     segment: u32,
     from_s: f64,
     to_s: f64,
@@ -96,8 +125,10 @@ fn windows(program: &Program, dt_s: f64) -> Vec<Window> {
                     // it so its exact start can be interpolated from the measurement
                     // times (which trail the loop's by the feedback's age).
                     out.push(Window {
+                        part: p,
                         motion: s.motion(),
                         freq_hz: seg.freq_hz,
+                        amplitude_m: s.amplitude_m(),
                         segment: base + i as u32,
                         from_s: seg.steady_end_s - period - 3.0 * dt_s,
                         to_s: seg.steady_end_s,
@@ -106,6 +137,7 @@ fn windows(program: &Program, dt_s: f64) -> Vec<Window> {
             }
             // Analysed over whole periods by `report::multisine`.
             Part::Multisine(_) => {}
+            Part::Rest(_) => {}
             Part::Chirp(motion, c) => {
                 let (f0, f1) = c.freqs_hz();
                 let (lo, hi) = (f0.min(f1), f0.max(f1));
@@ -123,8 +155,11 @@ fn windows(program: &Program, dt_s: f64) -> Vec<Window> {
                         continue;
                     }
                     out.push(Window {
+                        part: p,
                         motion: *motion,
                         freq_hz: f,
+                        // Not exposed by the chirp; the analysed amplitude is in the rows.
+                        amplitude_m: f64::NAN,
                         segment: base,
                         from_s: t - half - 3.0 * dt_s,
                         to_s: t + half,
@@ -300,6 +335,7 @@ pub fn analyse_with(
         };
         if !covered {
             out.missing.push(Missing {
+                test: program.tags[w.part].test.clone(),
                 motion: w.motion,
                 freq_hz: w.freq_hz,
                 reason: if sel.is_empty() {
@@ -341,13 +377,52 @@ pub fn analyse_with(
                 w.freq_hz,
             )
         });
+        let tag = &program.tags[w.part];
+        let fv = (tag.kind == TestKind::Fv).then(|| {
+            // Fresh measurements of one side as (time, stroke, applied force).
+            let series =
+                |time_side: usize, pos: &dyn Fn(usize) -> f64, force: &dyn Fn(usize) -> f64| {
+                    let idx = fresh(cyc, tt, time_side, |i| force(i) + pos(i));
+                    let t: Vec<f64> = idx.iter().map(|&i| tt[i][time_side]).collect();
+                    let z: Vec<f64> = idx.iter().map(|&i| pos(i)).collect();
+                    let f: Vec<f64> = idx.iter().map(|&i| -force(i)).collect();
+                    (t, z, f)
+                };
+            let measured = [0, 1].map(|s| {
+                let (t, z, f) = series(s, &|i| z(i, s), &|i| f(i, s));
+                fv_point(&t, &z, &f, w.freq_hz, 0.0).map_err(|e| e.to_string())
+            });
+            let corrected = [0, 1].map(|s| {
+                let (pos, force) = (&sensors.position[s], &sensors.force[s]);
+                let (t, z, f) = series(s, &|i| pos.true_value(z(i, s)), &|i| {
+                    force.true_value(f(i, s))
+                });
+                fv_point_corrected(&t, &z, &f, w.freq_hz, pos, force).map_err(|e| e.to_string())
+            });
+            let model = [0, 1].map(|s| {
+                let pos = &sensors.position[s];
+                let (t, z, f) = series(0, &|i| pos.true_value(z(i, s)), &|i| mf[i][s]);
+                fv_point(&t, &z, &f, w.freq_hz, 0.0).map_err(|e| e.to_string())
+            });
+            FvFigures {
+                target_velocity_m_s: std::f64::consts::TAU * w.freq_hz * w.amplitude_m,
+                measured,
+                corrected,
+                model,
+            }
+        });
         out.cycles.push(Analysed {
+            part: w.part,
+            test: tag.test.clone(),
+            kind: tag.kind,
             motion: w.motion,
             freq_hz: w.freq_hz,
+            nominal_amplitude_m: w.amplitude_m,
             rows: range,
             measured,
             corrected,
             model,
+            fv,
         });
     }
     out.model_force_n = model_force_n;

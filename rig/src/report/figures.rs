@@ -1,5 +1,7 @@
 //! The report's figures: measured hysteresis loops and dynamic stiffness with the HIS
-//! model's prediction dashed in the same colour, and the loop timing over the run.
+//! model's prediction dashed in the same colour, the dynamic stiffness against the
+//! amplitude (when the stepped sine ran at several), and the loop timing over the
+//! run. The force-velocity test's figures are in `report::fv`.
 
 use std::path::Path;
 
@@ -8,21 +10,32 @@ use hisrig_model::signals::Motion;
 
 use super::analysis::{Analysed, Characterisation, CYLINDERS};
 use crate::plot::{write_png, Panel, Series};
+use hisrig_runtime::config::TestKind;
 use hisrig_runtime::record::log::RunLog;
 
-/// Writes `hysteresis.png`, `dynamic_stiffness.png` and `timing.png` into `dir`.
+/// Writes `hysteresis.png`, `dynamic_stiffness.png`, `amplitude_dependence.png`
+/// (with several stepped-sine amplitudes of one motion) and `timing.png` into `dir`.
 pub fn write_all(dir: &Path, log: &RunLog, ch: &Characterisation) -> anyhow::Result<()> {
-    if !ch.cycles.is_empty() {
+    if stiffness_cycles(ch).next().is_some() {
         hysteresis(dir, log, ch)?;
         dynamic_stiffness(dir, ch)?;
+    }
+    if motions(ch).into_iter().any(|m| amplitudes(ch, m).len() > 1) {
+        amplitude_dependence(dir, ch)?;
     }
     timing(dir, log)?;
     Ok(())
 }
 
+/// The cycles of the stiffness tests (stepped sines, chirps), not the
+/// force-velocity test's.
+fn stiffness_cycles(ch: &Characterisation) -> impl Iterator<Item = &Analysed> {
+    ch.cycles.iter().filter(|c| c.kind != TestKind::Fv)
+}
+
 fn motions(ch: &Characterisation) -> Vec<Motion> {
     let mut out: Vec<Motion> = Vec::new();
-    for c in &ch.cycles {
+    for c in stiffness_cycles(ch) {
         if !out.contains(&c.motion) {
             out.push(c.motion);
         }
@@ -30,19 +43,70 @@ fn motions(ch: &Characterisation) -> Vec<Motion> {
     out
 }
 
+/// The distinct stepped-sine amplitudes (m) of `motion`, ascending.
+fn amplitudes(ch: &Characterisation, motion: Motion) -> Vec<f64> {
+    let mut out: Vec<f64> = stiffness_cycles(ch)
+        .filter(|c| c.motion == motion && c.kind == TestKind::Stepped)
+        .map(|c| c.nominal_amplitude_m)
+        .collect();
+    out.sort_by(f64::total_cmp);
+    out.dedup();
+    out
+}
+
+/// The groups of cycles one line of `dynamic_stiffness.png` joins: one per part
+/// (a test, motion and amplitude), labelled.
+fn groups(ch: &Characterisation, motion: Motion) -> Vec<(String, Vec<&Analysed>)> {
+    let cs: Vec<&Analysed> = stiffness_cycles(ch)
+        .filter(|c| c.motion == motion)
+        .collect();
+    let several_tests = {
+        let mut t: Vec<&str> = cs.iter().map(|c| c.test.as_str()).collect();
+        t.dedup();
+        t.len() > 1
+    };
+    let several_amplitudes = amplitudes(ch, motion).len() > 1;
+    let mut out: Vec<(usize, String, Vec<&Analysed>)> = Vec::new();
+    for c in cs {
+        match out.iter_mut().find(|(p, _, _)| *p == c.part) {
+            Some((_, _, v)) => v.push(c),
+            None => {
+                let mut label = motion.to_string();
+                if several_tests {
+                    label = format!("{} {label}", c.test);
+                }
+                if several_amplitudes && c.nominal_amplitude_m.is_finite() {
+                    label = format!("{label} {} mm", c.nominal_amplitude_m * 1e3);
+                }
+                out.push((c.part, label, vec![c]));
+            }
+        }
+    }
+    out.into_iter().map(|(_, l, v)| (l, v)).collect()
+}
+
 fn hysteresis(dir: &Path, log: &RunLog, ch: &Characterisation) -> anyhow::Result<()> {
     let mut panels = Vec::new();
     for motion in motions(ch) {
         for (side, name) in CYLINDERS.iter().enumerate() {
             let mut series = Vec::new();
-            for (k, c) in ch.cycles.iter().filter(|c| c.motion == motion).enumerate() {
+            let several = amplitudes(ch, motion).len() > 1;
+            for (k, c) in stiffness_cycles(ch)
+                .filter(|c| c.motion == motion)
+                .enumerate()
+            {
                 let rows = &log.rows[c.rows.clone()];
+                let name = if several {
+                    format!("{} mm {:.3} Hz", c.nominal_amplitude_m * 1e3, c.freq_hz)
+                } else {
+                    format!("{:.3} Hz", c.freq_hz)
+                };
                 let x: Vec<f64> = rows
                     .iter()
                     .map(|r| r.measured.position_m()[side] * 1e3)
                     .collect();
                 series.push(Series {
-                    label: format!("{:.3} Hz", c.freq_hz),
+                    label: name.clone(),
                     x: x.clone(),
                     y: rows
                         .iter()
@@ -53,7 +117,7 @@ fn hysteresis(dir: &Path, log: &RunLog, ch: &Characterisation) -> anyhow::Result
                     ..Default::default()
                 });
                 series.push(Series {
-                    label: format!("{:.3} Hz model", c.freq_hz),
+                    label: format!("{name} model"),
                     x,
                     y: ch.model_force_n[c.rows.clone()]
                         .iter()
@@ -87,6 +151,75 @@ fn hysteresis(dir: &Path, log: &RunLog, ch: &Characterisation) -> anyhow::Result
 
 type Pick = fn(&CycleCharacteristics) -> f64;
 
+/// K' and K'' of the left cylinder against the stroke amplitude, one line per
+/// frequency, per motion: the unit's nonlinearity.
+fn amplitude_dependence(dir: &Path, ch: &Characterisation) -> anyhow::Result<()> {
+    let quantities: [(&str, &str, Pick); 2] = [
+        ("K'", "K' [kN/mm]", |c| c.k_storage_n_per_m / 1e6),
+        ("K''", "K'' [kN/mm]", |c| c.k_loss_n_per_m / 1e6),
+    ];
+    let side = 0;
+    let mut panels = Vec::new();
+    for motion in motions(ch) {
+        if amplitudes(ch, motion).len() < 2 {
+            continue;
+        }
+        let cs: Vec<&Analysed> = stiffness_cycles(ch)
+            .filter(|c| c.motion == motion && c.kind == TestKind::Stepped)
+            .collect();
+        let mut freqs: Vec<f64> = cs.iter().map(|c| c.freq_hz).collect();
+        freqs.sort_by(f64::total_cmp);
+        freqs.dedup();
+        for (title, y_label, pick) in quantities {
+            let mut series = Vec::new();
+            for (k, &f) in freqs.iter().enumerate() {
+                let mut at: Vec<&&Analysed> = cs.iter().filter(|c| c.freq_hz == f).collect();
+                at.sort_by(|a, b| a.nominal_amplitude_m.total_cmp(&b.nominal_amplitude_m));
+                // The measured first-harmonic amplitude, sensors corrected.
+                let point = |r: &Result<CycleCharacteristics, String>| {
+                    r.as_ref()
+                        .map_or((f64::NAN, f64::NAN), |c| (c.amplitude_m * 1e3, pick(c)))
+                };
+                let (x, y): (Vec<f64>, Vec<f64>) =
+                    at.iter().map(|c| point(&c.corrected[side])).unzip();
+                series.push(Series {
+                    label: format!("{f} Hz"),
+                    x,
+                    y,
+                    colour: Some(k),
+                    ..Default::default()
+                });
+                let (x, y): (Vec<f64>, Vec<f64>) = at.iter().map(|c| point(&c.model[side])).unzip();
+                series.push(Series {
+                    label: format!("{f} Hz model"),
+                    x,
+                    y,
+                    colour: Some(k),
+                    dashed: true,
+                    ..Default::default()
+                });
+            }
+            panels.push(Panel {
+                title: format!("{motion}: {title} against amplitude"),
+                x_label: "stroke amplitude (first harmonic, corrected) [mm]".into(),
+                y_label: y_label.into(),
+                series,
+                log_x: true,
+            });
+        }
+    }
+    let rows = panels.len().div_ceil(2).max(1) as u32;
+    write_png(
+        &dir.join("amplitude_dependence.png"),
+        "Amplitude dependence, left cylinder: corrected (solid), HIS model (dashed)",
+        &panels,
+        2,
+        1400,
+        120 + 500 * rows,
+    )?;
+    Ok(())
+}
+
 fn dynamic_stiffness(dir: &Path, ch: &Characterisation) -> anyhow::Result<()> {
     let quantities: [(&str, &str, Pick); 4] = [
         ("Storage stiffness K'", "K' [kN/mm]", |c| {
@@ -105,9 +238,11 @@ fn dynamic_stiffness(dir: &Path, ch: &Characterisation) -> anyhow::Result<()> {
         .iter()
         .map(|(title, y_label, pick)| {
             let mut series = Vec::new();
-            for (k, motion) in motions(ch).into_iter().enumerate() {
-                let mut cs: Vec<&Analysed> =
-                    ch.cycles.iter().filter(|c| c.motion == motion).collect();
+            let all: Vec<(String, Vec<&Analysed>)> = motions(ch)
+                .into_iter()
+                .flat_map(|m| groups(ch, m))
+                .collect();
+            for (k, (motion, mut cs)) in all.into_iter().enumerate() {
                 cs.sort_by(|a, b| a.freq_hz.total_cmp(&b.freq_hz));
                 let x: Vec<f64> = cs.iter().map(|c| c.freq_hz).collect();
                 let value =
@@ -149,7 +284,7 @@ fn dynamic_stiffness(dir: &Path, ch: &Characterisation) -> anyhow::Result<()> {
         .collect();
     write_png(
         &dir.join("dynamic_stiffness.png"),
-        "Dynamic stiffness of the left cylinder: measured, sensors corrected (solid), raw (thin) and HIS model for the measured motion (dashed)",
+        "Dynamic stiffness, left cylinder: sensors corrected (solid), raw (thin), HIS model (dashed)",
         &panels,
         2,
         1400,

@@ -5,16 +5,20 @@ use std::path::Path;
 
 use anyhow::Context;
 use hisrig_model::characterise::CycleCharacteristics;
+use hisrig_runtime::config::TestKind;
 use serde::Serialize;
 
-use super::analysis::CYLINDERS;
+use super::analysis::{Analysed, CYLINDERS};
 use super::Report;
 
 #[derive(Serialize)]
 struct SummaryRow {
+    test: String,
+    kind: &'static str,
     motion: &'static str,
     freq_hz: f64,
     cylinder: &'static str,
+    nominal_amplitude_m: f64,
     amplitude_m: f64,
     peak_force_n: f64,
     k_storage_n_per_m: f64,
@@ -39,6 +43,7 @@ struct SummaryRow {
 pub fn write_all(dir: &Path, r: &Report) -> anyhow::Result<()> {
     write_summary(&dir.join("summary.csv"), r)?;
     write_events(&dir.join("events.csv"), r)?;
+    super::fv::write_csv(dir, r)?;
     super::multisine::write_csv(dir, r)?;
     let md = dir.join("report.md");
     std::fs::write(&md, markdown(r)).with_context(|| format!("cannot write {}", md.display()))?;
@@ -63,9 +68,12 @@ fn write_summary(path: &Path, r: &Report) -> anyhow::Result<()> {
             .collect::<Vec<_>>()
             .join("; ");
             w.serialize(SummaryRow {
+                test: c.test.clone(),
+                kind: c.kind.name(),
                 motion: c.motion.name(),
                 freq_hz: c.freq_hz,
                 cylinder,
+                nominal_amplitude_m: c.nominal_amplitude_m,
                 amplitude_m: m.amplitude_m,
                 peak_force_n: m.peak_force_n,
                 k_storage_n_per_m: m.k_storage_n_per_m,
@@ -119,6 +127,52 @@ fn write_events(path: &Path, r: &Report) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The program's tests in order (or, without a program, those of the analysed
+/// cycles).
+fn test_order(r: &Report) -> Vec<(String, TestKind)> {
+    let mut out: Vec<(String, TestKind)> = r.tests.clone();
+    for c in &r.characterisation.cycles {
+        if !out.iter().any(|(t, _)| t == &c.test) {
+            out.push((c.test.clone(), c.kind));
+        }
+    }
+    out
+}
+
+/// The stiffness table of some analysed cycles (all rows, both cylinders).
+fn stiffness_table(s: &mut String, cycles: &[&Analysed]) {
+    let _ = writeln!(
+        s,
+        "| motion | freq Hz | cylinder | amplitude mm | peak kN | K' kN/mm corrected (raw) [model] | K'' kN/mm corrected (raw) [model] | loss angle deg corrected (raw) [model] |"
+    );
+    let _ = writeln!(s, "|---|---:|---|---:|---:|---:|---:|---:|");
+    for c in cycles {
+        for (side, cylinder) in CYLINDERS.iter().enumerate() {
+            let (m, _) = split(&c.measured[side]);
+            let (k, _) = split(&c.corrected[side]);
+            let (p, _) = split(&c.model[side]);
+            let _ = writeln!(
+                s,
+                "| {} | {:.3} | {} | {:.3} | {:.2} | {:.3} ({:.3}) [{:.3}] | {:.3} ({:.3}) [{:.3}] | {:.1} ({:.1}) [{:.1}] |",
+                c.motion,
+                c.freq_hz,
+                cylinder,
+                k.amplitude_m * 1e3,
+                k.peak_force_n / 1e3,
+                k.k_storage_n_per_m / 1e6,
+                m.k_storage_n_per_m / 1e6,
+                p.k_storage_n_per_m / 1e6,
+                k.k_loss_n_per_m / 1e6,
+                m.k_loss_n_per_m / 1e6,
+                p.k_loss_n_per_m / 1e6,
+                k.loss_angle_deg,
+                m.loss_angle_deg,
+                p.loss_angle_deg
+            );
+        }
+    }
+}
+
 fn us(s: f64) -> String {
     format!("{:.1}", s * 1e6)
 }
@@ -154,42 +208,45 @@ pub fn markdown(r: &Report) -> String {
          driven by the same measured positions. All rows, both cylinders, raw and corrected: \
          `summary.csv`; loops: `hysteresis.png`; against frequency: `dynamic_stiffness.png`.\n"
     );
-    let _ = writeln!(
-        s,
-        "| motion | freq Hz | cylinder | amplitude mm | peak kN | K' kN/mm corrected (raw) [model] | K'' kN/mm corrected (raw) [model] | loss angle deg corrected (raw) [model] |"
-    );
-    let _ = writeln!(s, "|---|---:|---|---:|---:|---:|---:|---:|");
-    for c in &r.characterisation.cycles {
-        for (side, cylinder) in CYLINDERS.iter().enumerate() {
-            let (m, _) = split(&c.measured[side]);
-            let (k, _) = split(&c.corrected[side]);
-            let (p, _) = split(&c.model[side]);
-            let _ = writeln!(
-                s,
-                "| {} | {:.3} | {} | {:.3} | {:.2} | {:.3} ({:.3}) [{:.3}] | {:.3} ({:.3}) [{:.3}] | {:.1} ({:.1}) [{:.1}] |",
-                c.motion,
-                c.freq_hz,
-                cylinder,
-                k.amplitude_m * 1e3,
-                k.peak_force_n / 1e3,
-                k.k_storage_n_per_m / 1e6,
-                m.k_storage_n_per_m / 1e6,
-                p.k_storage_n_per_m / 1e6,
-                k.k_loss_n_per_m / 1e6,
-                m.k_loss_n_per_m / 1e6,
-                p.k_loss_n_per_m / 1e6,
-                k.loss_angle_deg,
-                m.loss_angle_deg,
-                p.loss_angle_deg
-            );
+    let tests = test_order(r);
+    for (test, kind) in &tests {
+        let cycles: Vec<&Analysed> = r
+            .characterisation
+            .cycles
+            .iter()
+            .filter(|c| &c.test == test)
+            .collect();
+        if tests.len() > 1 {
+            let _ = writeln!(s, "\n### Test \"{test}\" ({})\n", kind.name());
         }
+        match kind {
+            TestKind::Rest(d) => {
+                let _ = writeln!(s, "at rest at zero stroke for {d} s");
+                continue;
+            }
+            TestKind::Multisine => {
+                let _ = writeln!(s, "a multisine: see the Multisine section below");
+                continue;
+            }
+            _ if cycles.is_empty() => {
+                let _ = writeln!(s, "no cycle analysed (see the missing cycles below)");
+                continue;
+            }
+            _ => {}
+        }
+        stiffness_table(&mut s, &cycles);
+        s.push_str(&super::fv::markdown(&cycles));
     }
     s.push_str(&super::sensors::markdown(
         r.characterisation.sensors.as_ref(),
         &r.characterisation.time_source,
     ));
     for m in &r.characterisation.missing {
-        let _ = writeln!(s, "\n- {} {:.3} Hz: {}", m.motion, m.freq_hz, m.reason);
+        let _ = writeln!(
+            s,
+            "\n- test \"{}\": {} {:.3} Hz: {}",
+            m.test, m.motion, m.freq_hz, m.reason
+        );
     }
     s.push_str(&super::multisine::markdown(r));
     let t = &r.timing;

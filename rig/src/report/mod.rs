@@ -5,6 +5,7 @@
 pub mod analysis;
 mod figures;
 mod files;
+pub mod fv;
 pub mod multisine;
 pub mod sensors;
 pub mod timing;
@@ -12,7 +13,7 @@ pub mod timing;
 use std::path::{Path, PathBuf};
 
 use hisrig_model::his::HisParams;
-use hisrig_runtime::config::RigConfig;
+use hisrig_runtime::config::{RigConfig, TestKind};
 pub use hisrig_runtime::record::log::RunLog;
 use hisrig_runtime::record::EventKind;
 use hisrig_runtime::synthetic;
@@ -30,6 +31,8 @@ pub struct Report {
     pub log: RunLog,
     /// Measured and predicted characterisation.
     pub characterisation: Characterisation,
+    /// The program's tests in order: name and kind (one for a sweep without a plan).
+    pub tests: Vec<(String, TestKind)>,
     /// The multisine parts of the program, analysed (empty without one).
     pub multisine: Vec<multisine::MultisineResult>,
     /// Loop timing and communication counters.
@@ -64,6 +67,7 @@ pub fn analyse_log(mcap: &Path, log: RunLog) -> anyhow::Result<Report> {
     };
     let mut characterisation = Characterisation::default();
     let mut multisine = Vec::new();
+    let mut tests = Vec::new();
     if let Some(cfg) = cfg {
         let params = match log.meta("his", "toml").map(HisParams::from_toml_str) {
             Some(Ok(p)) => p,
@@ -77,6 +81,11 @@ pub fn analyse_log(mcap: &Path, log: RunLog) -> anyhow::Result<Report> {
         };
         match Program::from_section(&cfg.sweep) {
             Ok(program) => {
+                for (tag, _) in program.tags.iter().zip(&program.parts) {
+                    if !tests.iter().any(|(t, _)| t == &tag.test) {
+                        tests.push((tag.test.clone(), tag.kind));
+                    }
+                }
                 // Validated with the config; a refusal here would be a bug, said.
                 let analysed =
                     cfg.sensors
@@ -129,6 +138,7 @@ pub fn analyse_log(mcap: &Path, log: RunLog) -> anyhow::Result<Report> {
         source: mcap.to_path_buf(),
         log,
         characterisation,
+        tests,
         multisine,
         timing,
         outcome,
@@ -139,7 +149,8 @@ pub fn analyse_log(mcap: &Path, log: RunLog) -> anyhow::Result<Report> {
 /// Analyses `mcap` and writes the report files into `out` (created if needed):
 /// `summary.csv`, `events.csv`, `report.md`, `hysteresis.png`,
 /// `dynamic_stiffness.png`, `timing.png` (and, with a multisine, `multisine.csv`
-/// and `multisine.png`).
+/// and `multisine.png`; with several amplitudes, `amplitude_dependence.png`; with
+/// a force-velocity test, `fv.csv`, `force_velocity.png` and `fv_loops.png`).
 pub fn write(mcap: &Path, out: &Path) -> anyhow::Result<Report> {
     write_log(mcap, RunLog::read(mcap)?, out)
 }
@@ -151,6 +162,7 @@ pub fn write_log(mcap: &Path, log: RunLog, out: &Path) -> anyhow::Result<Report>
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", out.display()))?;
     files::write_all(out, &report)?;
     figures::write_all(out, &report.log, &report.characterisation)?;
+    fv::write_figures(out, &report.log, &report.characterisation)?;
     multisine::write_figure(out, &report)?;
     Ok(report)
 }
@@ -174,6 +186,16 @@ pub fn print_summary(r: &Report) {
 /// Prints the left cylinder's corrected figures (sensor dynamics undone), the raw
 /// ones in brackets and the model's in square brackets.
 pub fn print_characterisation(r: &Report) {
+    let stiffness = r.characterisation.cycles.iter().any(|c| c.fv.is_none());
+    if stiffness || !r.characterisation.missing.is_empty() {
+        print_stiffness(r);
+    }
+    multisine::print(r);
+    fv::print(r);
+}
+
+/// The stiffness rows of [`print_characterisation`].
+fn print_stiffness(r: &Report) {
     println!(
         "{:<6} {:>8} {:>10} {:>27} {:>27} {:>21}",
         "motion",
@@ -183,7 +205,7 @@ pub fn print_characterisation(r: &Report) {
         "K''_kN/mm corr (raw) [model]",
         "loss_deg corr (raw) [model]"
     );
-    for c in &r.characterisation.cycles {
+    for c in r.characterisation.cycles.iter().filter(|c| c.fv.is_none()) {
         let (Ok(m), k, p) = (&c.measured[0], &c.corrected[0], &c.model[0]) else {
             println!(
                 "{:<6} {:>8.3}   (not characterised)",
@@ -215,7 +237,6 @@ pub fn print_characterisation(r: &Report) {
     for m in &r.characterisation.missing {
         println!("{:<6} {:>8.3}   {}", m.motion.name(), m.freq_hz, m.reason);
     }
-    multisine::print(r);
 }
 
 /// Prints the event count, the faults and the report's notes.

@@ -23,6 +23,8 @@ use crate::programs::sweep::Program;
 /// One multisine part of the program, analysed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MultisineResult {
+    /// The test it belongs to (a plan's name, or `multisine`).
+    pub test: String,
     /// Roll or heave.
     pub motion: Motion,
     /// Period of the multisine (s).
@@ -109,6 +111,7 @@ pub fn analyse(
                 )
             });
             MultisineResult {
+                test: program.tags[part].test.clone(),
                 motion: m.motion(),
                 period_s: d.period_s(),
                 periods: d.periods(),
@@ -188,6 +191,7 @@ fn one_side(
 
 #[derive(Serialize)]
 struct CsvRow {
+    test: String,
     motion: &'static str,
     cylinder: &'static str,
     freq_hz: f64,
@@ -245,6 +249,7 @@ pub fn write_csv(dir: &Path, r: &Report) -> anyhow::Result<()> {
             .join("; ");
             for (i, (freq_hz, bin)) in lines.into_iter().enumerate() {
                 w.serialize(CsvRow {
+                    test: ms.test.clone(),
                     motion: ms.motion.name(),
                     cylinder,
                     freq_hz,

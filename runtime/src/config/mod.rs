@@ -5,6 +5,7 @@
 
 mod hil;
 mod hpu;
+pub mod plan;
 mod sensors;
 mod sweep;
 
@@ -19,8 +20,11 @@ use serde::{Deserialize, Serialize};
 
 pub use hil::{HilSection, Mapping};
 pub use hpu::HpuSection;
+pub use plan::{PlanFile, PlanTest};
 pub use sensors::{ForceChannel, PositionChannel, SensorResponses, SensorsSection};
-pub use sweep::{max_freq_hz, SweepSection, MIN_SAMPLES_PER_CYCLE};
+pub use sweep::{
+    max_freq_hz, FvMode, FvSine, ResolvedTest, SweepSection, TestKind, MIN_SAMPLES_PER_CYCLE,
+};
 
 /// The whole rig config.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]

@@ -70,15 +70,10 @@ impl TestProgram for SweepProgram {
         let st = s.signal.strokes;
         // Segments numbered across the parts, so each (motion, frequency) is one.
         let segment = (s.part * 1000 + s.signal.segment) as u32;
-        self.current = (
-            motion_code(s.motion),
-            segment,
-            s.signal.freq_hz,
-            s.signal.segment_t_s,
-        );
-        self.display
-            .motion
-            .store(motion_code(s.motion), Ordering::Relaxed);
+        // At rest (a plan's pause) no motion: its rows are in no analysed window.
+        let code = s.motion.map_or(0, motion_code);
+        self.current = (code, segment, s.signal.freq_hz, s.signal.segment_t_s);
+        self.display.motion.store(code, Ordering::Relaxed);
         self.display
             .freq_bits
             .store(s.signal.freq_hz.to_bits(), Ordering::Relaxed);
