@@ -14,13 +14,26 @@ use sweep_support::{hisrig, machine_stalled, TOLERANT};
 const CANOPEN_TOLERANT: &str = "[canopen]\nmaster_heartbeat_timeout_ms = 2000\n\
                                 node_heartbeat_timeout_ms = 2000\npdo_timeout_cycles = 100\n";
 
-/// Runs a sweep with `extra` config until the machine did not stall; returns the
-/// stdout and the (motion, freq, cylinder) -> (K', K'') rows of summary.csv.
-fn sweep(dir: &Path, device: &str, args: &[&str]) -> (String, HashMap<String, (f64, f64)>) {
-    let cfg = dir.join(format!("{}.toml", device.replace(':', "-")));
+/// K' and K'' (N/m) of one row of summary.csv.
+type Stiffness = (f64, f64);
+
+/// One row: as measured (sensors corrected) and the HIS model's for the same
+/// measured motion.
+#[derive(Debug, Clone, Copy)]
+struct Row {
+    corrected: Stiffness,
+    model: Stiffness,
+}
+
+/// Runs a sweep (with `extra` arguments, e.g. `--synthetic-clock`) until the
+/// machine did not stall; returns the stdout and the (motion, freq, cylinder) ->
+/// row map of summary.csv.
+fn sweep(dir: &Path, device: &str, args: &[&str]) -> (String, HashMap<String, Row>) {
+    let name = format!("{}{}", device.replace(':', "-"), args.len());
+    let cfg = dir.join(format!("{name}.toml"));
     std::fs::write(&cfg, format!("{TOLERANT}{CANOPEN_TOLERANT}")).unwrap();
     for attempt in 1..=3 {
-        let out = dir.join(format!("{}-{attempt}", device.replace(':', "-")));
+        let out = dir.join(format!("{name}-{attempt}"));
         let mut all = vec![
             "sweep",
             "--config",
@@ -42,23 +55,28 @@ fn sweep(dir: &Path, device: &str, args: &[&str]) -> (String, HashMap<String, (f
             "{device}: {stdout}\n{}",
             String::from_utf8_lossy(&o.stderr)
         );
-        let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
-        let mut lines = csv.lines();
-        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-        let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
-        let (m, f, c, ks, kl) = (
-            col("motion"),
-            col("freq_hz"),
-            col("cylinder"),
-            col("k_storage_n_per_m"),
-            col("k_loss_n_per_m"),
-        );
-        let rows = lines
-            .map(|l| l.split(',').collect::<Vec<_>>())
-            .map(|r| {
+        let mut r = csv::Reader::from_path(out.join("summary.csv")).unwrap();
+        let head = r.headers().unwrap().clone();
+        let col = |name: &str| head.iter().position(|h| h == name).unwrap();
+        let rows = r
+            .records()
+            .map(|rec| {
+                let rec = rec.unwrap();
+                let num = |name: &str| rec[col(name)].parse::<f64>().unwrap();
                 (
-                    format!("{} {} Hz {}", r[m], r[f], r[c]),
-                    (r[ks].parse().unwrap(), r[kl].parse().unwrap()),
+                    format!(
+                        "{} {} Hz {}",
+                        &rec[col("motion")],
+                        &rec[col("freq_hz")],
+                        &rec[col("cylinder")]
+                    ),
+                    Row {
+                        corrected: (
+                            num("corrected_k_storage_n_per_m"),
+                            num("corrected_k_loss_n_per_m"),
+                        ),
+                        model: (num("model_k_storage_n_per_m"), num("model_k_loss_n_per_m")),
+                    },
                 )
             })
             .collect();
@@ -67,6 +85,20 @@ fn sweep(dir: &Path, device: &str, args: &[&str]) -> (String, HashMap<String, (f
     unreachable!()
 }
 
+/// The difference of `a` from `b` as fractions of `b`'s |K*| (heave's K' is near
+/// zero: a relative error of K' alone would mean nothing there).
+fn difference(a: Stiffness, b: Stiffness) -> (f64, f64) {
+    let k = b.0.hypot(b.1);
+    ((a.0 - b.0) / k, (a.1 - b.1) / k)
+}
+
+/// The sweep through the CANopen master in real time characterises the unit as
+/// the HIS model does for the motion it measured (within 2 % of |K*|, every row),
+/// and as the hisrig device does on the synthetic clock (printed, and a 10 %
+/// guard). Compared with its own model, a run the loaded machine disturbed (the
+/// simulated rig's thread descheduled, its actuators catching up a setpoint) is
+/// still judged right: the model sees the same disturbed motion. Compared between
+/// two real-time runs it was not: one such run read 28 % low in roll K'' at 4 Hz.
 #[test]
 fn a_sweep_through_the_canopen_master_characterises_the_unit_as_the_hisrig_device_does() {
     let dir = tempfile::tempdir().unwrap();
@@ -74,21 +106,37 @@ fn a_sweep_through_the_canopen_master_characterises_the_unit_as_the_hisrig_devic
     let (so, canopen) = sweep(dir.path(), "sim:canopen", &args);
     assert!(so.contains("run: Completed"), "{so}");
     assert!(so.contains("(0 dropped)"), "{so}");
-    let (_, hisrig_can) = sweep(dir.path(), "sim", &args);
+    let mut synthetic_args = args.to_vec();
+    synthetic_args.push("--synthetic-clock");
+    let (_, reference) = sweep(dir.path(), "sim", &synthetic_args);
     assert_eq!(canopen.len(), 12, "{canopen:?}");
-    // K' and K'' within 2 % of the dynamic stiffness |K*| of the row (heave's K'
-    // is near zero: a relative error of K' alone would mean nothing there).
-    for (row, (ks, kl)) in &canopen {
-        let (ks0, kl0) = hisrig_can[row];
-        let k = ks0.hypot(kl0);
-        let (dks, dkl) = ((ks - ks0) / k, (kl - kl0) / k);
+    let mut worst = (0.0f64, 0.0f64);
+    for (row, r) in &canopen {
+        let (mks, mkl) = difference(r.corrected, r.model);
+        let (dks, dkl) = difference(r.corrected, reference[row].corrected);
         eprintln!(
-            "{row}: K' {ks:.0} vs {ks0:.0} N/m ({:+.2} % of |K*|), K'' {kl:.0} vs {kl0:.0} ({:+.2} %)",
+            "{row}: against its model K' {:+.2} %, K'' {:+.2} % of |K*|; against the hisrig \
+             device on the synthetic clock K' {:+.2} %, K'' {:+.2} %",
+            mks * 100.0,
+            mkl * 100.0,
             dks * 100.0,
             dkl * 100.0
         );
-        assert!(dks.abs() < 0.02 && dkl.abs() < 0.02, "{row}");
+        worst = (worst.0.max(dks.abs()), worst.1.max(dkl.abs()));
+        assert!(
+            mks.abs() < 0.02 && mkl.abs() < 0.02,
+            "{row}: against its model"
+        );
+        assert!(
+            dks.abs() < 0.1 && dkl.abs() < 0.1,
+            "{row}: the CANopen path is broken"
+        );
     }
+    eprintln!(
+        "worst against the synthetic-clock reference: K' {:.2} %, K'' {:.2} % of |K*|",
+        worst.0 * 100.0,
+        worst.1 * 100.0
+    );
 }
 
 /// Runs `hisrig sweep --device sim:canopen` with `config`; returns the exit code,

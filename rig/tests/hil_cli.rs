@@ -179,6 +179,9 @@ fn the_ride_in_the_loop_reproduces_the_numerical_comfort() {
             cfg.to_str().unwrap(),
             "--duration-s",
             "20",
+            // Two runs compared with each other: on the synthetic clock, so a loaded
+            // machine cannot favour one (the real-time HIL is crosswind's test).
+            "--synthetic-clock",
             "--out",
             out.to_str().unwrap(),
         ];

@@ -13,6 +13,7 @@ use hisrig_runtime::record::log::RunLog;
 use hisrig_runtime::record::topics;
 use hisrig_runtime::record::EventKind;
 use hisrig_runtime::session::{Session, SessionOptions};
+use hisrig_runtime::synthetic;
 use hisrig_runtime::task::Shared;
 
 use crate::exit::{self, CommandError};
@@ -56,6 +57,13 @@ pub struct Args {
     /// Run folder to create (must not exist or be empty) [default: runs/hil-<scenario>-<time>].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Step the loop, the vehicle model and the built-in simulated device together
+    /// on a synthetic clock, as fast as the CPU goes, as `hisrig sweep
+    /// --synthetic-clock`: the same program, compensation and safety layer, with
+    /// results that do not depend on how loaded the machine is; no timing measured.
+    /// Only with the device `sim` and no HPU.
+    #[arg(long)]
+    pub synthetic_clock: bool,
 }
 
 fn compensation_kind(text: &str) -> Result<CompensationKind, CommandError> {
@@ -173,8 +181,12 @@ pub fn command(args: &Args) -> Result<(), CommandError> {
         metadata: vec![(METADATA.to_string(), meta.entries())],
         strict_envelope: true,
     };
-    let session = Session::<HilState>::open(&cfg, &out, opts)?;
-    let mcap_path = session.mcap_path().to_path_buf();
+    let mcap_path = out.join("run.mcap");
+    let session = if args.synthetic_clock {
+        None
+    } else {
+        Some(Session::<HilState>::open(&cfg, &out, opts.clone())?)
+    };
     let approach_s = cfg.hil.approach_s;
     let name = scenario.name();
     let status = move |shared: &Shared| {
@@ -186,7 +198,10 @@ pub fn command(args: &Args) -> Result<(), CommandError> {
             format!("{name} {t:.1} s ({state})")
         }
     };
-    let finished = session.run(program, total_s, &status)?;
+    let finished = match session {
+        Some(session) => session.run(program, total_s, &status)?,
+        None => synthetic::run(&cfg, &out, opts, program, total_s, &status)?,
+    };
     let q = *finished.program.quality();
     let outcome = finished.outcome;
     super::print_run(rate_hz, &finished);
