@@ -12,6 +12,7 @@ use hisrig_model::characterise::CycleCharacteristics;
 use hisrig_model::multisine::{self, LineResult, Multisine, MultisineAnalysis};
 use hisrig_model::sensors::SensorResponse;
 use hisrig_model::signals::{Excitation, Motion};
+use hisrig_runtime::config::TestKind;
 use hisrig_runtime::record::log::{measured_at_s, Row};
 use serde::Serialize;
 
@@ -457,14 +458,16 @@ pub fn write_figure(dir: &Path, r: &Report) -> anyhow::Result<()> {
                     });
                 }
             }
-            let stepped = stepped_points(&r.characterisation, ms.motion, step_pick);
-            if !stepped.0.is_empty() {
+            for (k, (label, x, y)) in stepped_series(&r.characterisation, ms.motion, step_pick)
+                .into_iter()
+                .enumerate()
+            {
                 beside = true;
                 series.push(Series {
-                    label: "stepped sine corrected".into(),
-                    x: stepped.0,
-                    y: stepped.1,
-                    colour: Some(1),
+                    label,
+                    x,
+                    y,
+                    colour: Some(1 + k),
                     dashed: false,
                     ..Default::default()
                 });
@@ -495,18 +498,44 @@ pub fn write_figure(dir: &Path, r: &Report) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The stepped sine's corrected left-cylinder figures of `motion`, by frequency.
-fn stepped_points(
+/// The stepped sines' corrected left-cylinder figures of `motion`, one series per
+/// test and amplitude (a chirp's or an fv test's points are other experiments and
+/// would zig-zag across the line), by frequency: (label, frequencies, values).
+fn stepped_series(
     ch: &Characterisation,
     motion: Motion,
     pick: fn(&CycleCharacteristics) -> f64,
-) -> (Vec<f64>, Vec<f64>) {
-    let mut pts: Vec<(f64, f64)> = ch
+) -> Vec<(String, Vec<f64>, Vec<f64>)> {
+    // (test, nominal amplitude, (frequency, value) points)
+    type Group = (String, f64, Vec<(f64, f64)>);
+    let mut groups: Vec<Group> = Vec::new();
+    for c in ch
         .cycles
         .iter()
-        .filter(|c| c.motion == motion)
-        .filter_map(|c| c.corrected[0].as_ref().ok().map(|m| (c.freq_hz, pick(m))))
-        .collect();
-    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-    pts.into_iter().unzip()
+        .filter(|c| c.motion == motion && c.kind == TestKind::Stepped)
+    {
+        let Ok(m) = c.corrected[0].as_ref() else {
+            continue;
+        };
+        let at = groups
+            .iter()
+            .position(|(t, a, _)| *t == c.test && a.to_bits() == c.nominal_amplitude_m.to_bits());
+        let i = at.unwrap_or_else(|| {
+            groups.push((c.test.clone(), c.nominal_amplitude_m, Vec::new()));
+            groups.len() - 1
+        });
+        groups[i].2.push((c.freq_hz, pick(m)));
+    }
+    groups
+        .into_iter()
+        .map(|(test, amplitude_m, mut pts)| {
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let (x, y) = pts.into_iter().unzip();
+            (
+                format!("stepped sine {test} {:.1} mm", amplitude_m * 1e3),
+                x,
+                y,
+            )
+        })
+        .collect()
 }
