@@ -300,3 +300,33 @@ fn bad_flags_are_named() {
         assert!(err.contains(want), "{all:?}: {err}");
     }
 }
+
+/// The commands the README and the book give for the built-in simulated device
+/// (`--config rig/hil-sim.toml`) pass the pre-run checks and complete, over the
+/// scenarios' full default length (on the synthetic clock: the checks and the
+/// run are the same, only faster). With the defaults of a cautious physical rig
+/// both were refused (16.4 mm of stroke; 55 m/s^2).
+#[test]
+fn the_shipped_simulated_rig_config_runs_both_scenarios_in_full() {
+    let dir = tempfile::tempdir().unwrap();
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/hil-sim.toml");
+    for scenario in ["crosswind", "ride"] {
+        let out = dir.path().join(scenario);
+        let o = hisrig(&[
+            "hil",
+            scenario,
+            "--config",
+            shipped,
+            "--synthetic-clock",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success(),
+            "{scenario}: {stdout}\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(stdout.contains("run: Completed"), "{stdout}");
+    }
+}
