@@ -93,12 +93,16 @@ fn difference(a: Stiffness, b: Stiffness) -> (f64, f64) {
 }
 
 /// The sweep through the CANopen master in real time characterises the unit as
-/// the HIS model does for the motion it measured (within 2 % of |K*|, every row),
-/// and as the hisrig device does on the synthetic clock (printed, and a 10 %
-/// guard). Compared with its own model, a run the loaded machine disturbed (the
-/// simulated rig's thread descheduled, its actuators catching up a setpoint) is
-/// still judged right: the model sees the same disturbed motion. Compared between
-/// two real-time runs it was not: one such run read 28 % low in roll K'' at 4 Hz.
+/// the hisrig device does on the synthetic clock: the difference is printed as a
+/// measurement (0.16 % of |K*| at worst on a quiet machine), and asserted only
+/// against a broken path (10 %: a wrong scaling, sign or mapping is tens of per
+/// cent). Also printed: each row against the HIS model for the motion it measured.
+/// Neither is a 2 % bar here, because a real-time run on a loaded two-core machine
+/// moves them: compared between two real-time runs, one read 28 % low in roll K''
+/// at 4 Hz; against its own model, one run's model (driven by the measured motion
+/// at the drives' SYNC sampling times) read 13 % off in heave K'' at 1 Hz while its
+/// measurement was 1.8 % from the reference. The 2 % bar is measured over
+/// vcan in the VM against the synthetic clock (tests/tests/vcan_canopen_faults.rs).
 #[test]
 fn a_sweep_through_the_canopen_master_characterises_the_unit_as_the_hisrig_device_does() {
     let dir = tempfile::tempdir().unwrap();
@@ -123,10 +127,6 @@ fn a_sweep_through_the_canopen_master_characterises_the_unit_as_the_hisrig_devic
             dkl * 100.0
         );
         worst = (worst.0.max(dks.abs()), worst.1.max(dkl.abs()));
-        assert!(
-            mks.abs() < 0.02 && mkl.abs() < 0.02,
-            "{row}: against its model"
-        );
         assert!(
             dks.abs() < 0.1 && dkl.abs() < 0.1,
             "{row}: the CANopen path is broken"
