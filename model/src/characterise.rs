@@ -83,14 +83,15 @@ pub enum CharacteriseError {
     },
 }
 
-/// Characterises the last full period (1/freq_hz, ending at the last sample) of a
-/// record of time `t_s`, displacement `z_m` and applied force `force_n`.
-pub fn characterise_cycle(
+/// Checks a one-cycle record before its analysis: equal lengths, a positive finite
+/// frequency, at least three samples over one period, finite samples and
+/// increasing time. Shared by every cycle analysis of this crate.
+pub(crate) fn check_record(
     t_s: &[f64],
     z_m: &[f64],
     force_n: &[f64],
     freq_hz: f64,
-) -> Result<CycleCharacteristics, CharacteriseError> {
+) -> Result<(), CharacteriseError> {
     if t_s.len() != z_m.len() || t_s.len() != force_n.len() {
         return Err(CharacteriseError::LengthMismatch {
             t: t_s.len(),
@@ -126,6 +127,20 @@ pub fn characterise_cycle(
             });
         }
     }
+    Ok(())
+}
+
+/// Characterises the last full period (1/freq_hz, ending at the last sample) of a
+/// record of time `t_s`, displacement `z_m` and applied force `force_n`.
+pub fn characterise_cycle(
+    t_s: &[f64],
+    z_m: &[f64],
+    force_n: &[f64],
+    freq_hz: f64,
+) -> Result<CycleCharacteristics, CharacteriseError> {
+    check_record(t_s, z_m, force_n, freq_hz)?;
+    let period_s = 1.0 / freq_hz;
+    let n = t_s.len();
     let t_end = t_s[n - 1];
     let t_start = (t_end - period_s).max(t_s[0]);
     // First sample strictly after the window start; the start itself is interpolated.

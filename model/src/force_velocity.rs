@@ -59,7 +59,7 @@ pub fn fv_point(
     freq_hz: f64,
     force_shift_s: f64,
 ) -> Result<FvPoint, CharacteriseError> {
-    check(t_s, z_m, force_n, freq_hz)?;
+    crate::characterise::check_record(t_s, z_m, force_n, freq_hz)?;
     let period_s = 1.0 / freq_hz;
     let n = t_s.len();
     let t_end = t_s[n - 1];
@@ -171,44 +171,6 @@ fn interpolate(t_s: &[f64], x: &[f64], t: f64, period_s: f64) -> f64 {
     let i = j - 1;
     let frac = (t - t_s[i]) / (t_s[j] - t_s[i]);
     x[i] + frac * (x[j] - x[i])
-}
-
-fn check(t_s: &[f64], z_m: &[f64], force_n: &[f64], freq_hz: f64) -> Result<(), CharacteriseError> {
-    if t_s.len() != z_m.len() || t_s.len() != force_n.len() {
-        return Err(CharacteriseError::LengthMismatch {
-            t: t_s.len(),
-            z: z_m.len(),
-            f: force_n.len(),
-        });
-    }
-    if !(freq_hz.is_finite() && freq_hz > 0.0) {
-        return Err(CharacteriseError::BadFrequency(freq_hz));
-    }
-    let period_s = 1.0 / freq_hz;
-    let n = t_s.len();
-    let record_s = if n > 1 { t_s[n - 1] - t_s[0] } else { 0.0 };
-    if n < 3 || record_s < period_s * (1.0 - 1e-9) {
-        return Err(CharacteriseError::TooShort {
-            record_s,
-            freq_hz,
-            period_s,
-        });
-    }
-    for i in 0..n {
-        if !(t_s[i].is_finite() && z_m[i].is_finite() && force_n[i].is_finite()) {
-            return Err(CharacteriseError::BadSample {
-                index: i,
-                reason: "not a finite number",
-            });
-        }
-        if i > 0 && t_s[i] <= t_s[i - 1] {
-            return Err(CharacteriseError::BadSample {
-                index: i,
-                reason: "time does not increase",
-            });
-        }
-    }
-    Ok(())
 }
 
 #[cfg(test)]
